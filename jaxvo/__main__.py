@@ -1,0 +1,5 @@
+import sys
+
+from jaxvo.cli import main
+
+sys.exit(main())

@@ -1,0 +1,46 @@
+"""Differentiable bilinear sampling of images at real-valued pixel coordinates."""
+
+from __future__ import annotations
+
+import chex
+import jax
+import jax.numpy as jnp
+from jax.typing import ArrayLike
+
+
+def bilinear_sample(image: ArrayLike, coords: ArrayLike) -> tuple[jax.Array, jax.Array]:
+    """Samples `image` at `coords` with bilinear interpolation and zero padding.
+
+    Matches `cv2.remap(image, u, v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)`:
+    neighbours outside the image contribute zero. Differentiable in `image` and `coords`.
+
+    Args:
+        image: `(B, H, W, C)` image.
+        coords: `(B, H', W', 2)` pixel coordinates `(u, v)`; integers are pixel centres.
+
+    Returns:
+        `sampled` `(B, H', W', C)`, and `inside` `(B, H', W', 1)` boolean, true where all four
+        neighbours lie in the image (`0 <= u <= W - 1` and `0 <= v <= H - 1`).
+    """
+    image, coords = jnp.asarray(image), jnp.asarray(coords)
+    chex.assert_rank([image, coords], 4)
+    b, h, w, c = image.shape
+    u, v = coords[..., 0], coords[..., 1]
+    u0, v0 = jnp.floor(u), jnp.floor(v)
+    du, dv = u - u0, v - v0
+    flat = image.reshape(b, h * w, c)
+
+    def corner(ui, vi, weight):
+        ok = (ui >= 0) & (ui <= w - 1) & (vi >= 0) & (vi <= h - 1)
+        idx = (jnp.clip(vi, 0, h - 1) * w + jnp.clip(ui, 0, w - 1)).astype(jnp.int32)
+        vals = jnp.take_along_axis(flat, idx.reshape(b, -1, 1), axis=1).reshape(*idx.shape, c)
+        return vals * (weight * ok)[..., None]
+
+    sampled = (
+        corner(u0, v0, (1 - du) * (1 - dv))
+        + corner(u0 + 1, v0, du * (1 - dv))
+        + corner(u0, v0 + 1, (1 - du) * dv)
+        + corner(u0 + 1, v0 + 1, du * dv)
+    )
+    inside = (u >= 0) & (u <= w - 1) & (v >= 0) & (v <= h - 1)
+    return sampled, inside[..., None]
