@@ -20,7 +20,7 @@ def bilinear_sample(image: ArrayLike, coords: ArrayLike) -> tuple[jax.Array, jax
 
     Returns:
         `sampled` `(B, H', W', C)`, and `inside` `(B, H', W', 1)` boolean, true where all four
-        neighbours lie in the image (`0 <= u <= W - 1` and `0 <= v <= H - 1`).
+        neighbours lie in the image (`0 <= u <= W - 1` and `0 <= v <= H - 1`, to 1e-3 px).
     """
     image, coords = jnp.asarray(image), jnp.asarray(coords)
     chex.assert_rank([image, coords], 4)
@@ -42,5 +42,7 @@ def bilinear_sample(image: ArrayLike, coords: ArrayLike) -> tuple[jax.Array, jax
         + corner(u0, v0 + 1, (1 - du) * dv)
         + corner(u0 + 1, v0 + 1, du * dv)
     )
-    inside = (u >= 0) & (u <= w - 1) & (v >= 0) & (v <= h - 1)
+    # A tolerance of 1e-3 px keeps border pixels valid under float round-off (identity warps).
+    tol = 1e-3
+    inside = (u >= -tol) & (u <= w - 1 + tol) & (v >= -tol) & (v <= h - 1 + tol)
     return sampled, inside[..., None]
