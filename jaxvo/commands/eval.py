@@ -1,0 +1,93 @@
+"""`jaxvo eval`: evaluate a trajectory file against ground truth (KITTI devkit / TUM RGB-D).
+
+Thin: parses flags, reads both files, calls `jaxvo.eval.evaluate`, prints a table or JSON and
+optionally writes a plot. Protocols and fields: docs/eval.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import warnings
+
+from jaxvo.eval.trajectory import ALIGN_MODES  # NumPy only: `jaxvo eval --help` stays fast
+
+
+def _lengths(text: str) -> tuple[float, ...]:
+    """Parses `--lengths 100,200,...` (m)."""
+    try:
+        values = tuple(float(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated lengths in m, got {text!r}") from None
+    if not values or min(values) <= 0:
+        raise argparse.ArgumentTypeError(f"lengths must be positive, got {text!r}")
+    return values
+
+
+def register(subparsers) -> None:
+    """Adds the `eval` subparser; it sets `func=run`."""
+    p = subparsers.add_parser(
+        "eval",
+        help="evaluate a trajectory against ground truth",
+        description="Evaluate an estimated trajectory against ground truth with the KITTI "
+        "devkit segment metric (KITTI files) or TUM RPE/ATE (TUM files), after a named "
+        "alignment.",
+    )
+    p.add_argument("--gt", required=True, help="ground-truth trajectory file")
+    p.add_argument("--est", required=True, help="estimated trajectory file")
+    p.add_argument("--format", choices=("kitti", "tum"), default=None,
+                   help="file format (default: detected from the files)")
+    p.add_argument("--align", choices=ALIGN_MODES, default="scale",
+                   help="alignment before the metrics (default: scale, for monocular "
+                   "estimates as in the paper; none or 6dof reproduce the benchmarks' tools)")
+    p.add_argument("--lengths", type=_lengths, default=None, metavar="L1,L2,...",
+                   help="KITTI segment lengths in m (default 100,...,800; others are "
+                   "labelled non-standard)")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.add_argument("--plot", metavar="PATH.png", default=None,
+                   help="write trajectories (and KITTI error-vs-length curves) to a PNG")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Runs `jaxvo eval`; returns the exit code."""
+    from jaxvo.cli import UserError
+    from jaxvo.eval import detect_format, evaluate, format_table, read_trajectory, to_json
+    from jaxvo.eval.report import align_estimate, summary_line
+
+    fmt = args.format
+    if fmt is None:
+        fmt_gt, fmt_est = detect_format(args.gt), detect_format(args.est)
+        if fmt_gt != fmt_est:
+            raise UserError(f"{args.gt} looks like {fmt_gt} but {args.est} looks like "
+                            f"{fmt_est}; convert one or pass --format")
+        fmt = fmt_gt
+    if args.lengths is not None and fmt != "kitti":
+        raise UserError("--lengths applies to KITTI-format input only")
+    # Reader warnings (skipped or repeated TUM lines) are shown like the metric's warnings.
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        gt, est = read_trajectory(args.gt, fmt), read_trajectory(args.est, fmt)
+    result = evaluate(gt, est, fmt=fmt, align=args.align, lengths=args.lengths)
+
+    if args.plot:
+        from jaxvo.eval.plots import plot_evaluation
+
+        aligned, _ = align_estimate(gt, est, fmt=fmt, align=args.align)
+        name = f"{os.path.basename(args.est)} (align {args.align}, s={result['scale']:.4g})"
+        result["plot"] = plot_evaluation(args.plot, gt.poses, {name: aligned},
+                                         results={name: result},
+                                         title=f"{os.path.basename(args.est)} vs "
+                                         f"{os.path.basename(args.gt)}: {summary_line(result)}")
+
+    if args.json:
+        print(to_json(result))
+    else:
+        print(format_table(result))
+        if args.plot:
+            print(f"plot     : {result['plot']}")
+    for w in [str(c.message) for c in caught] + result["warnings"]:
+        print(f"jaxvo eval: warning: {w}", file=sys.stderr)
+    return 0
