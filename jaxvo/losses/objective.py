@@ -1,0 +1,41 @@
+"""The self-supervised loss `L = lambda_a L_a + lambda_r L_r` over scales (section 4.4)."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from jaxvo.config import LossConfig
+from jaxvo.losses.photometric import appearance_loss
+from jaxvo.losses.smoothness import edge_aware_smoothness
+
+
+class ScaleTerms(NamedTuple):
+    """Everything one scale contributes, all `(B', H_s, W_s, C)` with `B' = B (N - 1)` pairs."""
+
+    target: jax.Array  # I_t, 3 channels
+    warped: jax.Array  # I_hat_t: I_{t-1} warped into view t, 3 channels
+    valid: jax.Array  # 1 where I_hat_t is defined
+    mask: jax.Array | None  # MaskNet output, or None without MaskNet
+    disp: jax.Array  # disparity of I_t
+
+
+def self_supervised_loss(scales: list[ScaleTerms], cfg: LossConfig) -> tuple[jax.Array, dict]:
+    """Multi-scale loss, SfMLearner-style: each disparity scale warps its own image pyramid level.
+
+    `L = mean_s [lambda_a L_a(s) + lambda_r L_r(s) / 2^s]`; the smoothness weight halves per
+    scale as in SfMLearner, and the mean over scales keeps the magnitude independent of their
+    number.
+
+    Returns:
+        Scalar loss and a dict of its scale-averaged terms (`appearance`, `smoothness`).
+    """
+    app, smooth = [], []
+    for s, t in enumerate(scales):
+        app.append(appearance_loss(t.target, t.warped, t.valid, t.mask if cfg.use_mask else None,
+                                   alpha_s=cfg.alpha_s, lambda_m=cfg.lambda_m, window=cfg.ssim_window))
+        smooth.append(edge_aware_smoothness(t.disp, t.target) / 2.0**s)
+    app, smooth = jnp.mean(jnp.stack(app)), jnp.mean(jnp.stack(smooth))
+    return cfg.lambda_a * app + cfg.lambda_r * smooth, {"appearance": app, "smoothness": smooth}

@@ -1,0 +1,61 @@
+"""Online learning objectives: the naive loss (Eq. 2) and the online meta-objective (Eq. 3).
+
+    naive:  theta_{i+1} = theta_i - alpha grad L(theta_i, D_i)                         (Eq. 2)
+    meta:   min_theta  L(theta - alpha grad L(theta, D_i), D_{i+1})                    (Eq. 3)
+
+The stream state (feature statistics, ConvLSTM carry) flows in order: the inner loss on `D_i`
+starts from the state before `D_i` and hands its state to the outer loss on `D_{i+1}`. The
+exact meta-gradient differentiates through the inner gradient and through that state; the
+first-order one stops the gradient at both, so it equals `grad L(theta', D_{i+1})` at the
+adapted parameters `theta'` (first-order MAML).
+"""
+
+from __future__ import annotations
+
+import functools
+
+import jax
+
+from jaxvo.meta.task import StreamState, task_loss
+
+
+def naive_loss(params, state: StreamState, d_i: dict, **task_kw):
+    """`L(theta, D_i)` (Eq. 2): the plain self-supervised loss of the current window."""
+    return task_loss(params, state, d_i, **task_kw)
+
+
+def meta_loss(params, state: StreamState, d_i: dict, d_next: dict, *, alpha, first_order: bool = False,
+              **task_kw):
+    """`L(theta - alpha grad L(theta, D_i), D_{i+1})` (Eq. 3).
+
+    Args:
+        params: theta.
+        state: stream state before `D_i`.
+        d_i: window `D_i` (`images` `(B, N, H, W, 3)`, `K` `(B, 3, 3)`).
+        d_next: window `D_{i+1}`, the same shapes.
+        alpha: inner learning rate (paper: 1e-4).
+        first_order: stop the gradient through the inner gradient and the carried state.
+        **task_kw: `graphdef`, `cfg`, `beta`, `carry_index` for `task_loss`.
+
+    Returns:
+        `(outer_loss, aux)`; aux holds `inner_loss`, `inner` and `outer` task aux (each with
+        its `state`, `pose`, `depth`, ...), and `adapted` parameters theta'.
+    """
+    (inner_loss, inner_aux), g = jax.value_and_grad(task_loss, has_aux=True)(params, state, d_i, **task_kw)
+    mid_state = inner_aux["state"]
+    if first_order:
+        g = jax.lax.stop_gradient(g)
+        mid_state = jax.lax.stop_gradient(mid_state)
+    adapted = jax.tree.map(lambda p, gi: p - alpha * gi, params, g)
+    outer_loss, outer_aux = task_loss(adapted, mid_state, d_next, **task_kw)
+    return outer_loss, {"inner_loss": inner_loss, "inner": inner_aux, "outer": outer_aux, "adapted": adapted}
+
+
+def meta_value_and_grad(params, state, d_i, d_next, **kw):
+    """`(outer_loss, aux), grad_theta` of `meta_loss` (exact or first-order by `first_order`)."""
+    return jax.value_and_grad(functools.partial(meta_loss, **kw), has_aux=True)(params, state, d_i, d_next)
+
+
+def naive_value_and_grad(params, state, d_i, **kw):
+    """`(loss, aux), grad_theta` of `naive_loss`."""
+    return jax.value_and_grad(functools.partial(naive_loss, **kw), has_aux=True)(params, state, d_i)

@@ -1,0 +1,91 @@
+"""`L(theta, D_i)`: the self-supervised loss of one window, composed from network and geometry.
+
+For a window of N frames the network predicts depth of every frame and `T_prev_cur` of every
+consecutive pair; each pair `(t - 1, t)` reconstructs `I_t` from `I_{t-1}` (Eq. 1) at every
+scale, MaskNet weighs the residual, and the losses of section 4.4 are averaged.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from jaxvo.config import Config
+from jaxvo.geometry import inverse_warp, pose_vec_to_matrix, scale_intrinsics
+from jaxvo.losses import ScaleTerms, self_supervised_loss
+from jaxvo.nets import model
+
+
+class StreamState(NamedTuple):
+    """What a stream carries from window to window: feature statistics and ConvLSTM state."""
+
+    stats: dict
+    carry: dict
+
+
+def initial_state(source_stats: dict, cfg: Config, batch: int) -> StreamState:
+    """Stream state at its start: `F_0 = F_s` (Eq. 5) and a zero ConvLSTM state."""
+    from jaxvo.nets.feature_align import stream_stats
+
+    return StreamState(stream_stats(source_stats, batch), model.init_carry(cfg.model, batch))
+
+
+def _pairs(x: jax.Array) -> jax.Array:
+    """`(B, N - 1, ...)` -> `(B (N - 1), ...)`."""
+    return x.reshape((-1,) + x.shape[2:])
+
+
+def task_loss(params: Any, state: StreamState, window: dict, *, graphdef, cfg: Config, beta,
+              carry_index: int) -> tuple[jax.Array, dict]:
+    """The loss `L(theta, D)` of one window, with the stream state threaded through.
+
+    Args:
+        params: network parameters theta.
+        state: stream state before the window.
+        window: `images` `(B, N, H, W, 3)` in [0, 1] and `K` `(B, 3, 3)` at that resolution.
+        graphdef: network structure (static).
+        cfg: configuration (static).
+        beta: feature-alignment rate (1.0 = plain LayerNorm).
+        carry_index: frame after which the state is handed to the next window.
+
+    Returns:
+        `(loss, aux)`; aux holds `state` (the new StreamState), `pose` `(B, N - 1, 6)`,
+        `depth` `(B, N, H, W, 1)` at full resolution, `observed` statistics and loss `terms`.
+    """
+    images, K = window["images"], window["K"]
+    b, n, h, w, _ = images.shape
+    out, stats, carry = model.apply(graphdef, params, state.stats, images, state.carry,
+                                    beta=beta, carry_index=carry_index)
+    T_src_tgt = _pairs(pose_vec_to_matrix(out["pose"]))  # T_{t-1 <- t}, (B (N-1), 4, 4)
+
+    pyramid, warped_full = [], None
+    for s, depth in enumerate(out["depth"]):
+        hs, ws = depth.shape[2:4]
+        img = images if s == 0 else jax.image.resize(images, (b, n, hs, ws, 3), "linear")
+        Ks = jnp.repeat(scale_intrinsics(K, ws / w, hs / h), n - 1, axis=0)
+        warped, valid = inverse_warp(_pairs(img[:, :-1]), _pairs(depth[:, 1:]), T_src_tgt, Ks)
+        pyramid.append((img, warped, valid))
+        if s == 0:
+            warped_full = warped
+
+    masks = [None] * len(pyramid)
+    observed = dict(out["observed"])
+    if cfg.loss.use_mask:
+        target = _pairs(images[:, 1:])
+        # The mask explains the residual; its input carries no gradient back into depth/pose.
+        inputs = jax.lax.stop_gradient(jnp.concatenate([target, warped_full, jnp.abs(warped_full - target)], -1))
+        mask_out, stats = model.apply_mask(graphdef, params, stats, inputs.reshape(b, n - 1, h, w, 9),
+                                           beta=beta, carry_index=carry_index)
+        masks = [_pairs(m) for m in mask_out["mask"]]
+        observed.update(mask_out["observed"])
+
+    scales = [
+        ScaleTerms(_pairs(img[:, 1:]), warped, valid, mask, _pairs(disp[:, 1:]))
+        for (img, warped, valid), mask, disp in zip(pyramid, masks, out["disp"])
+    ]
+    loss, terms = self_supervised_loss(scales, cfg.loss)
+    aux = {"state": StreamState(stats, carry), "pose": out["pose"], "depth": out["depth"][0],
+           "observed": observed, "terms": terms}
+    return loss, aux

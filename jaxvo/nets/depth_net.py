@@ -1,0 +1,31 @@
+"""DepthNet: U-shaped disparity network with a ConvLSTM in its encoder (sections 3.1, 4.2)."""
+
+from __future__ import annotations
+
+import jax
+from flax import nnx
+
+from jaxvo.config import ModelConfig
+from jaxvo.nets.conv_lstm import LSTMState
+from jaxvo.nets.feature_align import StatsTape
+from jaxvo.nets.unet import Decoder, Encoder
+
+IMAGE_MEAN, IMAGE_STD = 0.45, 0.225  # input standardisation of [0, 1] images
+
+
+class DepthNet(nnx.Module):
+    """`(B, N, H, W, 3)` frames -> multi-scale disparity and depth of every frame."""
+
+    def __init__(self, cfg: ModelConfig, *, rngs: nnx.Rngs):
+        kw = dict(eps=cfg.norm_eps, rngs=rngs)
+        self.encoder = Encoder(3, cfg.depth_channels, cfg.depth_kernels, "depth",
+                               lstm_kernel=cfg.lstm_kernel, use_lstm=cfg.conv_lstm, **kw)
+        self.decoder = Decoder(cfg.depth_channels, "depth", num_scales=cfg.num_scales, out_channels=1, **kw)
+        self.disp_min, self.disp_max = 1.0 / cfg.max_depth, 1.0 / cfg.min_depth
+
+    def __call__(self, frames: jax.Array, tape: StatsTape, state: LSTMState | None):
+        """Returns (`disp`, `depth`) lists over scales, finest first, `(B, N, H_s, W_s, 1)`, and state."""
+        skips, state = self.encoder((frames - IMAGE_MEAN) / IMAGE_STD, tape, state)
+        sig = self.decoder(skips, frames.shape[2:4], tape)
+        disp = [self.disp_min + (self.disp_max - self.disp_min) * s for s in sig]
+        return disp, [1.0 / d for d in disp], state

@@ -1,0 +1,120 @@
+"""The VO network's Flax boundary: pure `init` / `apply` over plain pytrees.
+
+This is the only module that touches Flax objects. `init` builds the NNX modules once and
+splits them into a static `graphdef` and a plain nested dict of parameters; `apply` merges
+them inside the caller's trace, runs the network, and returns everything that changed as
+values: outputs, feature statistics (section 4.3) and ConvLSTM carry (section 4.2).
+
+Shapes: `frames` `(B, N, H, W, 3)` in [0, 1]; statistics `{layer: FeatureStats}` with `(B,)`
+leaves per stream (`()` for the source statistics `F_s`); carry `{'depth': LSTMState,
+'pose': LSTMState}` (empty when ConvLSTM is off).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import chex
+import jax
+import jax.numpy as jnp
+from flax import nnx
+
+from jaxvo.config import ModelConfig
+from jaxvo.nets import feature_align
+from jaxvo.nets.conv_lstm import zeros_state
+from jaxvo.nets.depth_net import DepthNet
+from jaxvo.nets.feature_align import AlignedNorm, FeatureStats, StatsTape
+from jaxvo.nets.layers import conv_out_size
+from jaxvo.nets.mask_net import MaskNet
+from jaxvo.nets.pose_net import PoseNet
+
+Params = dict[str, Any]
+Stats = dict[str, FeatureStats]
+
+
+class VONet(nnx.Module):
+    def __init__(self, cfg: ModelConfig, *, rngs: nnx.Rngs):
+        if len(cfg.depth_channels) < cfg.num_scales or len(cfg.mask_channels) < cfg.num_scales:
+            raise ValueError(
+                f"model.num_scales={cfg.num_scales} needs at least as many depth and mask encoder "
+                f"levels (have {len(cfg.depth_channels)} and {len(cfg.mask_channels)})")
+        if cfg.window < 2:
+            raise ValueError(f"model.window={cfg.window}: a window needs at least 2 frames")
+        self.depth = DepthNet(cfg, rngs=rngs)
+        self.pose = PoseNet(cfg, rngs=rngs)
+        self.mask = MaskNet(cfg, rngs=rngs)
+
+
+def init(key: jax.Array, cfg: ModelConfig) -> tuple[nnx.GraphDef, Params, Stats]:
+    """Initialises the network.
+
+    Args:
+        key: PRNG key for the weights.
+        cfg: model configuration.
+
+    Returns:
+        `(graphdef, params, stats)`: static structure, parameters as a plain nested dict, and
+        initial source statistics (zero mean, unit variance) for every normalisation layer.
+    """
+    model = VONet(cfg, rngs=nnx.Rngs(params=key))
+    graphdef, state = nnx.split(model, nnx.Param)
+    names = [node.name for _, node in nnx.iter_graph(model) if isinstance(node, AlignedNorm)]
+    return graphdef, nnx.to_pure_dict(state), feature_align.default_stats(names)
+
+
+def init_carry(cfg: ModelConfig, batch: int) -> dict:
+    """Zero ConvLSTM state at the bottom of the DepthNet and PoseNet encoders."""
+    if not cfg.conv_lstm:
+        return {}
+    levels = len(cfg.depth_channels)
+    dh, dw = conv_out_size(cfg.height, levels), conv_out_size(cfg.width, levels)
+    levels = len(cfg.pose_channels)
+    ph, pw = conv_out_size(cfg.height, levels), conv_out_size(cfg.width, levels)
+    return {
+        "depth": zeros_state(batch, dh, dw, cfg.depth_channels[-1]),
+        "pose": zeros_state(batch, ph, pw, cfg.pose_channels[-1]),
+    }
+
+
+def apply(graphdef, params: Params, stats: Stats, frames: jax.Array, carry: dict, *, beta, carry_index: int = 0):
+    """Predicts depth of every frame and the relative pose of every consecutive pair.
+
+    Args:
+        graphdef: from `init` (static).
+        params: parameters.
+        stats: per-stream feature statistics `F_{i-1}` (`(B,)` leaves); `stream_stats(F_s, B)`
+            at the start of a stream.
+        frames: `(B, N, H, W, 3)` window in stream order, values in [0, 1].
+        carry: ConvLSTM state before the window (`init_carry` at the start of a stream).
+        beta: feature-alignment rate; 1.0 is plain LayerNorm (training on the source domain).
+        carry_index: frame (and pair) after which statistics and carry are handed to the next
+            window: `stride - 1` for windows `stride` frames apart.
+
+    Returns:
+        `(outputs, stats, carry)`. outputs: `disp` and `depth` lists over scales (finest first)
+        of `(B, N, H_s, W_s, 1)` (depth in m), `pose` `(B, N - 1, 6)` vectors of `T_prev_cur`,
+        `observed` the batch-mean per-layer statistics (to collect `F_s`).
+    """
+    chex.assert_rank(frames, 5)
+    model = nnx.merge(graphdef, params)
+    tape = StatsTape(stats, beta, carry_index)
+    disp, depth, depth_state = model.depth(frames, tape, carry.get("depth"))
+    pose, pose_state = model.pose(frames, disp[0], tape, carry.get("pose"))
+    new_carry = {"depth": depth_state, "pose": pose_state} if carry else {}
+    outputs = {"disp": disp, "depth": depth, "pose": pose, "observed": tape.observed}
+    return outputs, {**stats, **tape.stats_out}, new_carry
+
+
+def apply_mask(graphdef, params: Params, stats: Stats, inputs: jax.Array, *, beta, carry_index: int = 0):
+    """MaskNet on `(B, N - 1, H, W, 9)` residual inputs -> (`{'mask': [...], 'observed': ...}`, stats)."""
+    chex.assert_rank(inputs, 5)
+    model = nnx.merge(graphdef, params)
+    tape = StatsTape(stats, beta, carry_index)
+    masks = model.mask(inputs, tape)
+    return {"mask": masks, "observed": tape.observed}, {**stats, **tape.stats_out}
+
+
+def num_params(params: Params, prefix: str | None = None) -> int:
+    """Number of scalars in `params` (or in its top-level sub-network `prefix`)."""
+    tree = params if prefix is None else params[prefix]
+    return sum(int(jnp.size(x)) for x in jax.tree.leaves(tree))

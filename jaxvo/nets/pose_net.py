@@ -1,0 +1,66 @@
+"""PoseNet: stacked images and depths of consecutive frames -> 6-DoF relative pose (section 5.1).
+
+The input of pair t is `[I_{t-1}, I_t, D_{t-1}, D_t]` (8 channels; depths as mean-normalised
+disparity so that the input does not depend on the monocular scale). A shared convolutional
+encoder with a ConvLSTM over the window's N - 1 pairs splits into two branches, each a conv
+layer, global average pooling and fully connected layers: one regresses the 3 Euler angles,
+the other the 3 translations of `T_prev_cur` (= `T^{t-1}_t` of Eq. 1).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+from flax import nnx
+
+from jaxvo.config import ModelConfig
+from jaxvo.nets.conv_lstm import LSTMState
+from jaxvo.nets.depth_net import IMAGE_MEAN, IMAGE_STD
+from jaxvo.nets.feature_align import StatsTape
+from jaxvo.nets.layers import ConvNorm, DenseNorm
+from jaxvo.nets.unet import Encoder
+
+
+class _Branch(nnx.Module):
+    """Conv -> global average pool -> FC + LN + ReLU -> FC(3), with no activation on the output."""
+
+    def __init__(self, cin: int, hidden: int, name: str, *, eps: float, rngs: nnx.Rngs):
+        self.conv = ConvNorm(cin, cin, 3, 1, f"{name}.conv", eps=eps, rngs=rngs)
+        self.fc = DenseNorm(cin, hidden, f"{name}.fc", eps=eps, rngs=rngs)
+        self.out = nnx.Linear(hidden, 3, rngs=rngs)
+
+    def __call__(self, x: jax.Array, tape: StatsTape) -> jax.Array:
+        pooled = jnp.mean(self.conv(x, tape), axis=(2, 3))  # (B, N-1, C)
+        return self.out(self.fc(pooled, tape))
+
+
+class PoseNet(nnx.Module):
+    def __init__(self, cfg: ModelConfig, *, rngs: nnx.Rngs):
+        kw = dict(eps=cfg.norm_eps, rngs=rngs)
+        self.encoder = Encoder(8, cfg.pose_channels, cfg.pose_kernels, "pose",
+                               lstm_kernel=cfg.lstm_kernel, use_lstm=cfg.conv_lstm, **kw)
+        c = cfg.pose_channels[-1]
+        self.rotation = _Branch(c, cfg.pose_hidden, "pose.rot", **kw)
+        self.translation = _Branch(c, cfg.pose_hidden, "pose.trans", **kw)
+        self.scale = cfg.pose_scale
+
+    def __call__(self, frames: jax.Array, disp: jax.Array, tape: StatsTape, state: LSTMState | None):
+        """Relative poses of consecutive frames.
+
+        Args:
+            frames: `(B, N, H, W, 3)` images in [0, 1].
+            disp: `(B, N, H, W, 1)` predicted disparity at full resolution.
+            tape: statistics tape (pairs are the time axis: N - 1 steps).
+            state: ConvLSTM state before the first pair.
+
+        Returns:
+            `(B, N - 1, 6)` pose vectors `(rx, ry, rz, tx, ty, tz)` of `T_prev_cur` for pairs
+            `(t - 1, t)`, t = 1 .. N - 1, and the carried ConvLSTM state.
+        """
+        images = (frames - IMAGE_MEAN) / IMAGE_STD
+        nd = disp / jnp.mean(disp, axis=(2, 3, 4), keepdims=True)
+        x = jnp.concatenate([images[:, :-1], images[:, 1:], nd[:, :-1], nd[:, 1:]], axis=-1)
+        skips, state = self.encoder(x, tape, state)
+        feat = skips[-1]
+        vec = jnp.concatenate([self.rotation(feat, tape), self.translation(feat, tape)], axis=-1)
+        return self.scale * vec, state
