@@ -15,7 +15,7 @@ import numpy as np
 
 from jaxvo.data import poses
 from jaxvo.data.synth import materials, paths, presets, raycast, scene as scene_lib, shade, textures
-from jaxvo.geometry.intrinsics import scale_intrinsics
+from jaxvo.data.camera import scale_intrinsics
 
 VERSION = 1  # bump whenever a change alters rendered pixels: it keys the cache
 KITTI_T2 = np.array([0.06, 0.0, 0.0])  # P2 = K [I | t2]: cam2 is 6 cm left of cam0, as in KITTI
