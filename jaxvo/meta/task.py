@@ -74,8 +74,9 @@ def task_loss(params: Any, state: StreamState, window: dict, *, graphdef, cfg: C
     observed = dict(out["observed"])
     if cfg.loss.use_mask:
         target = _pairs(images[:, 1:])
-        # The mask explains the residual; its input carries no gradient back into depth/pose.
-        inputs = jax.lax.stop_gradient(jnp.concatenate([target, warped_full, jnp.abs(warped_full - target)], -1))
+        # No stop_gradient on the mask's input: the loss stays one differentiable function of
+        # theta, so its gradient (and the exact meta-gradient) is the true one.
+        inputs = jnp.concatenate([target, warped_full, jnp.abs(warped_full - target)], -1)
         mask_out, stats = model.apply_mask(graphdef, params, stats, inputs.reshape(b, n - 1, h, w, 9),
                                            beta=beta, carry_index=carry_index)
         masks = [_pairs(m) for m in mask_out["mask"]]

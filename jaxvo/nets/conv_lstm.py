@@ -32,9 +32,12 @@ class ConvLSTM(nnx.Module):
         self.gates = nnx.Conv(2 * channels, 4 * channels, (kernel, kernel), padding="SAME", rngs=rngs)
         self.channels = channels
 
-    def step(self, state: LSTMState, x: jax.Array) -> tuple[LSTMState, jax.Array]:
+    def step(self, state: LSTMState, x: jax.Array, weights=None) -> tuple[LSTMState, jax.Array]:
         """One time step: `x` `(B, h, w, C)` -> (new state, `h_t`)."""
-        z = self.gates(jnp.concatenate([x, state.h], axis=-1))
+        kernel, bias = weights if weights is not None else (self.gates.kernel[...], self.gates.bias[...])
+        z = jax.lax.conv_general_dilated(
+            jnp.concatenate([x, state.h], axis=-1), kernel, (1, 1), "SAME",
+            dimension_numbers=("NHWC", "HWIO", "NHWC")) + bias
         i, f, o, g = jnp.split(z, 4, axis=-1)
         # +1 on the forget gate at init keeps memory early in training (Jozefowicz et al.).
         c = jax.nn.sigmoid(f + 1.0) * state.c + jax.nn.sigmoid(i) * jnp.tanh(g)
@@ -53,8 +56,11 @@ class ConvLSTM(nnx.Module):
             `(B, N, h, w, C)` hidden states, and the state after frame `carry_index`.
         """
 
+        # The scanned body closes over plain arrays, not over the NNX module.
+        weights = (self.gates.kernel[...], self.gates.bias[...])
+
         def body(s, x_t):
-            s, h = self.step(s, x_t)
+            s, h = self.step(s, x_t, weights)
             return s, (h, s)
 
         _, (hs, states) = jax.lax.scan(body, state, jnp.swapaxes(x, 0, 1))

@@ -95,7 +95,7 @@ class AlignedNorm(nnx.Module):
         tape.observed[self.name] = FeatureStats(*(jnp.mean(o) for o in observed))
         expand = (slice(None), slice(None)) + (None,) * (x.ndim - 2)
         x_hat = (x - stats.mean[expand]) * jax.lax.rsqrt(stats.var[expand] + self.eps)
-        return x_hat * self.scale.value + self.bias.value
+        return x_hat * self.scale[...] + self.bias[...]
 
 
 def default_stats(names) -> dict[str, FeatureStats]:
