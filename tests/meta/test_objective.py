@@ -115,11 +115,11 @@ def test_first_order_gradient_is_outer_gradient_at_adapted_parameters(f64_proble
 
 
 def test_exact_and_first_order_differ_for_a_nonlinear_model(f64_problem):
-    params, _, _, _, _, _, grads = f64_problem
+    params, _, _, _, _, value, grads = f64_problem
     with enable_x64():
-        (l_ex, _), g_ex = grads[False](params)
+        (_, _), g_ex = grads[False](params)
         (l_fo, _), g_fo = grads[True](params)
-        np.testing.assert_allclose(l_ex, l_fo, rtol=1e-12)  # same objective value
+        np.testing.assert_allclose(l_fo, value(params), rtol=1e-12)  # same objective value
         diff = np.sqrt(sum(float(jnp.sum((a - b) ** 2)) for a, b in zip(jax.tree.leaves(g_ex), jax.tree.leaves(g_fo))))
         norm = np.sqrt(sum(float(jnp.sum(a**2)) for a in jax.tree.leaves(g_ex)))
         assert diff > 1e-4 * norm
