@@ -7,32 +7,15 @@ integer pixel coordinates at pixel centres (OpenCV, KITTI and TUM conventions).
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import re
-import sys
 from pathlib import Path
 
 import numpy as np
 
-
-def _load_scale_intrinsics():
-    """`jaxvo.geometry.intrinsics.scale_intrinsics` without importing the `jaxvo.geometry` package.
-
-    That module is JAX-free, but the package's `__init__` imports JAX; the loaders must not
-    (a 1 s import, and it makes forking render workers unsafe). So the file is loaded on its own
-    unless the package is already imported.
-    """
-    mod = sys.modules.get("jaxvo.geometry.intrinsics")
-    if mod is None:
-        path = Path(__file__).resolve().parent.parent / "geometry" / "intrinsics.py"
-        spec = importlib.util.spec_from_file_location("jaxvo.data._geometry_intrinsics", path)
-        mod = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(mod)
-    return mod.scale_intrinsics
+from jaxvo.geometry.intrinsics import scale_intrinsics  # JAX-free; re-exported for the loaders
 
 
-scale_intrinsics = _load_scale_intrinsics()
 
 # TUM RGB-D ships no intrinsics file; these are its documented defaults at 640x480.
 FREIBURG = {

@@ -1,22 +1,29 @@
-"""Differentiable multi-view geometry: SE(3), pinhole camera, bilinear sampling, warping."""
+"""Differentiable multi-view geometry: SE(3), pinhole camera, bilinear sampling, warping.
 
-from jaxvo.geometry.camera import backproject, pixel_grid, project
-from jaxvo.geometry.intrinsics import scale_intrinsics
-from jaxvo.geometry.sampling import bilinear_sample
-from jaxvo.geometry.se3 import (
-    compose,
-    euler_to_matrix,
-    from_rotation_translation,
-    inverse,
-    matrix_to_euler,
-    matrix_to_pose_vec,
-    pose_vec_to_matrix,
-    transform_points,
-)
-from jaxvo.geometry.warp import inverse_warp, source_coords
+Submodules are imported lazily (PEP 562), so that the JAX-free `jaxvo.geometry.intrinsics`
+can be used by the loaders without importing JAX.
+"""
 
-__all__ = [
-    "backproject", "bilinear_sample", "compose", "euler_to_matrix", "from_rotation_translation",
-    "inverse", "inverse_warp", "matrix_to_euler", "matrix_to_pose_vec", "pixel_grid",
-    "pose_vec_to_matrix", "project", "scale_intrinsics", "source_coords", "transform_points",
-]
+import importlib
+
+_EXPORTS = {
+    "backproject": "camera", "pixel_grid": "camera", "project": "camera",
+    "scale_intrinsics": "intrinsics",
+    "bilinear_sample": "sampling",
+    "compose": "se3", "euler_to_matrix": "se3", "from_rotation_translation": "se3", "inverse": "se3",
+    "matrix_to_euler": "se3", "matrix_to_pose_vec": "se3", "pose_vec_to_matrix": "se3",
+    "transform_points": "se3",
+    "inverse_warp": "warp", "source_coords": "warp",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name):
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(f"jaxvo.geometry.{_EXPORTS[name]}"), name)
+    raise AttributeError(f"module 'jaxvo.geometry' has no attribute {name!r}")
+
+
+def __dir__():
+    return __all__
