@@ -1,0 +1,182 @@
+"""Pretraining: the jitted train step (Eq. 3 or the standard loss) and the resumable loop.
+
+Each batch element is a fresh stream on the source domain: a window of `N + stride` frames is
+split into `D_i = frames[:N]` and `D_{i+1} = frames[stride:stride + N]`, the stream starts from
+`F_0 = F_s` and a zero ConvLSTM state, and the step minimises
+
+    meta:      L(theta - alpha grad L(theta, D_i), D_{i+1})        (Eq. 3, exact or first-order)
+    standard:  L(theta, D_i)                                        (the ablation's "Standard")
+
+with `beta = 1` (plain LayerNorm; section 4.3 collects `F_s` on the source domain), while the
+statistics observed on `D_i` update `F_s` by an EMA. A non-finite loss or gradient skips the
+update (parameters, optimizer state and `F_s` kept) and is reported as `skipped`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import chex
+import jax
+import jax.numpy as jnp
+import optax
+
+from jaxvo.config import Config
+from jaxvo.meta import initial_state, meta_value_and_grad, naive_value_and_grad
+from jaxvo.nets.feature_align import update_source
+from jaxvo.train import checkpoint, optim, parallel
+from jaxvo.train import state as state_lib
+from jaxvo.train.logging import Progress
+from jaxvo.train.state import TrainState
+
+OBJECTIVES = ("meta", "standard")
+
+
+def step_config(cfg: Config) -> Config:
+    """`cfg` without the loop-only fields, so runs differing only in those share one compile."""
+    train = dataclasses.replace(cfg.train, steps=0, checkpoint_every=0, seed=0)
+    return dataclasses.replace(cfg, train=train, adapt=type(cfg.adapt)(), name="")
+
+
+def split_window(batch: dict, cfg: Config) -> tuple[dict, dict]:
+    """`(D_i, D_{i+1})` from `images` `(B, N + stride, H, W, 3)` and `K` `(B, 3, 3)`."""
+    n, s = cfg.model.window, cfg.train.stride
+    images = batch["images"]
+    chex.assert_rank(images, 5)
+    chex.assert_axis_dimension(images, 1, n + s)
+    return {"images": images[:, :n], "K": batch["K"]}, {"images": images[:, s:s + n], "K": batch["K"]}
+
+
+def step_fn(state: TrainState, batch: dict, *, cfg: Config, graphdef) -> tuple[TrainState, dict]:
+    """One pretraining step (pure; `train_step` is its jitted form).
+
+    Args:
+        state: the train state.
+        batch: `images` `(B, N + stride, H, W, 3)` in [0, 1], `K` `(B, 3, 3)` at that size.
+        cfg: configuration (static).
+        graphdef: network structure (static).
+
+    Returns:
+        `(state, metrics)`; metrics: `loss` (outer loss for meta), `inner_loss` (meta only),
+        `grad_norm`, `lr`, `alpha`, `skipped` (1 when the update was dropped as non-finite).
+    """
+    if cfg.train.objective not in OBJECTIVES:
+        raise ValueError(f"train.objective={cfg.train.objective!r}: expected one of {OBJECTIVES}")
+    d_i, d_next = split_window(batch, cfg)
+    stream = initial_state(state.source_stats, cfg, d_i["images"].shape[0])
+    alpha = optim.inner_lr(cfg, state.step)
+    common = dict(graphdef=graphdef, cfg=cfg, beta=1.0, carry_index=cfg.train.stride - 1)
+    metrics = {}
+    if cfg.train.objective == "meta":
+        (loss, aux), grads = meta_value_and_grad(state.params, stream, d_i, d_next, alpha=alpha,
+                                                 first_order=cfg.meta.first_order, **common)
+        observed = aux["inner"]["observed"]
+        metrics["inner_loss"] = aux["inner_loss"]
+    else:
+        (loss, aux), grads = naive_value_and_grad(state.params, stream, d_i, **common)
+        observed = aux["observed"]
+
+    optimizer = optim.make_optimizer(cfg)
+    updates, opt_state = optimizer.update(grads, state.opt_state, state.params)
+    params = optax.apply_updates(state.params, updates)
+    source_stats = update_source(state.source_stats, observed, cfg.meta.source_momentum)
+
+    grad_norm = optax.global_norm(grads)
+    ok = jnp.isfinite(loss) & jnp.isfinite(grad_norm)
+    keep = lambda new, old: jax.tree.map(lambda a, b: jnp.where(ok, a, b), new, old)
+    new_state = TrainState(
+        params=keep(params, state.params),
+        opt_state=keep(opt_state, state.opt_state),
+        source_stats=keep(source_stats, state.source_stats),
+        step=state.step + 1,
+        key=state.key,  # nothing in the step is random; fold_in(key, step) where that changes
+    )
+    metrics.update(loss=loss, grad_norm=grad_norm, lr=optim.outer_lr(cfg, state.step), alpha=alpha,
+                   skipped=jnp.logical_not(ok).astype(jnp.int32))
+    return new_state, metrics
+
+
+# The one jit site of pretraining; shardings come from the (committed) inputs.
+train_step = jax.jit(step_fn, static_argnames=("cfg", "graphdef"), donate_argnums=0)
+
+
+def source_sequences(cfg: Config, *, data_root=None, seqs=None, progress: bool = False):
+    """The source-domain sequences and the data record of a run.
+
+    With `data_root`, opens `seqs` (default 00-08) there; without, renders the synthetic source
+    domain `town_sunny` at the model's size (cached): 2 x 40 frames for `tiny`, 9 x 100 for
+    `cpu`, the preset's 9 x 500 otherwise.
+
+    Returns:
+        `(sequences, record)`, record `{'root', 'seqs'}` as stored in `config.json`.
+    """
+    from jaxvo import data
+    from jaxvo.data.synth import ensure_dataset
+    from jaxvo.data.synth.presets import SOURCE_SEQS
+
+    size = (cfg.model.height, cfg.model.width)
+    if data_root is None:
+        default_seqs, frames = {"tiny": (SOURCE_SEQS[:2], 40), "cpu": (SOURCE_SEQS, 100)}.get(cfg.name, (SOURCE_SEQS, None))
+        seqs = list(seqs or default_seqs)
+        root = ensure_dataset("town_sunny", seqs=seqs, frames=frames, size=size, seed=0, progress=progress)
+        rec_root = f"synth:{Path(root).name}"
+    else:
+        seqs = list(seqs or SOURCE_SEQS)
+        root = Path(data_root)
+        if not root.exists():
+            raise FileNotFoundError(f"--data {data_root}: no such directory")
+        rec_root = str(root.absolute())
+    return [data.open_sequence(s, data_root=root) for s in seqs], {"root": rec_root, "seqs": seqs}
+
+
+def pretrain(cfg: Config, run_dir, *, data_root=None, seqs=None, progress: bool = True) -> TrainState:
+    """Pretrains (or resumes pretraining) into `run_dir` until `cfg.train.steps`.
+
+    Writes `config.json`, `metrics.jsonl` and Orbax checkpoints every `train.checkpoint_every`
+    steps and at the end. An existing run directory resumes from its latest checkpoint, data
+    order included, so a resumed run reaches the parameters of an uninterrupted one.
+
+    Raises:
+        ValueError: the run directory holds a run of a different config or data.
+    """
+    parallel.maybe_initialize_distributed()
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    seq_list, data_rec = source_sequences(cfg, data_root=data_root, seqs=seqs, progress=progress)
+    rec = checkpoint.record(cfg, data_rec)
+    checkpoint.check_compatible(run_dir, rec)
+    if jax.process_index() == 0:
+        checkpoint.write_record(run_dir, rec)
+
+    mesh = parallel.make_mesh()
+    local_b = parallel.local_batch_size(cfg.train.batch_size, mesh)
+    scfg = step_config(cfg)
+    mngr = checkpoint.manager(run_dir)
+    try:
+        graphdef, target = state_lib.abstract(cfg)
+        if mngr.latest_step() is not None:
+            state = checkpoint.restore(mngr, target, sharding=parallel.replicated(mesh))
+        else:
+            state = parallel.replicate(state_lib.create(cfg)[1], mesh)
+        start, total = int(state.step), cfg.train.steps
+        if start >= total:
+            return state
+        from jaxvo import data
+
+        seed = cfg.train.seed if jax.process_count() == 1 else cfg.train.seed * 4096 + jax.process_index()
+        batches = data.random_windows(seq_list, cfg.model.window + cfg.train.stride,
+                                      size=(cfg.model.height, cfg.model.width), batch_size=local_b,
+                                      seed=seed, skip_batches=start)
+        every = max(cfg.train.checkpoint_every, 1)
+        with data.prefetch(batches) as it, Progress(run_dir, start=start, total=total,
+                                                    show=progress and jax.process_index() == 0,
+                                                    write=jax.process_index() == 0) as log:
+            for step in range(start + 1, total + 1):
+                state, metrics = train_step(state, parallel.shard_batch(next(it), mesh), cfg=scfg, graphdef=graphdef)
+                log.log(step, jax.device_get(metrics))
+                if step % every == 0 or step == total:
+                    checkpoint.save(mngr, state, rec)
+        return state
+    finally:
+        mngr.close()
