@@ -1,7 +1,8 @@
 """Training progress: a JSON-lines metrics log in the run directory and a tqdm bar.
 
-`RUN_DIR/metrics.jsonl` gets one JSON object per logged step (`step`, `loss`, `steps_per_s` since the first logged step, i.e. without compilation,
-...), appended and flushed as it goes, so a resumed run continues the same file.
+`RUN_DIR/metrics.jsonl` gets one JSON object per logged step (`step`, `loss`, ..., and
+`steps_per_s` since the first logged step of this process, so without compilation), appended
+and flushed as it goes, so a resumed run continues the same file.
 """
 
 from __future__ import annotations

@@ -22,6 +22,7 @@ import jax
 import jax.numpy as jnp
 import optax
 
+from jaxvo import data
 from jaxvo.config import Config
 from jaxvo.meta import initial_state, meta_value_and_grad, naive_value_and_grad
 from jaxvo.nets.feature_align import update_source
@@ -82,7 +83,7 @@ def step_fn(state: TrainState, batch: dict, *, cfg: Config, graphdef) -> tuple[T
     params = optax.apply_updates(state.params, updates)
     source_stats = update_source(state.source_stats, observed, cfg.meta.source_momentum)
 
-    grad_norm = optax.global_norm(grads)
+    grad_norm = optax.tree.norm(grads)
     ok = jnp.isfinite(loss) & jnp.isfinite(grad_norm)
     keep = lambda new, old: jax.tree.map(lambda a, b: jnp.where(ok, a, b), new, old)
     new_state = TrainState(
@@ -111,7 +112,6 @@ def source_sequences(cfg: Config, *, data_root=None, seqs=None, progress: bool =
     Returns:
         `(sequences, record)`, record `{'root', 'seqs'}` as stored in `config.json`.
     """
-    from jaxvo import data
     from jaxvo.data.synth import ensure_dataset
     from jaxvo.data.synth.presets import SOURCE_SEQS
 
@@ -130,12 +130,23 @@ def source_sequences(cfg: Config, *, data_root=None, seqs=None, progress: bool =
     return [data.open_sequence(s, data_root=root) for s in seqs], {"root": rec_root, "seqs": seqs}
 
 
-def pretrain(cfg: Config, run_dir, *, data_root=None, seqs=None, progress: bool = True) -> TrainState:
+def pretrain(cfg: Config, run_dir, *, data_root=None, seqs=None, progress: bool = True, step=None) -> TrainState:
     """Pretrains (or resumes pretraining) into `run_dir` until `cfg.train.steps`.
 
     Writes `config.json`, `metrics.jsonl` and Orbax checkpoints every `train.checkpoint_every`
     steps and at the end. An existing run directory resumes from its latest checkpoint, data
     order included, so a resumed run reaches the parameters of an uninterrupted one.
+
+    Args:
+        cfg: configuration (`train.steps` is the total, counting steps already taken).
+        run_dir: run directory (created; resumed when it holds checkpoints).
+        data_root: KITTI odometry root, or None for the synthetic source domain.
+        seqs: sequence ids (default: see `source_sequences`).
+        progress: show the progress bar.
+        step: the jitted step, `train_step` by default (tests pass one that counts traces).
+
+    Returns:
+        the final TrainState (replicated over the mesh).
 
     Raises:
         ValueError: the run directory holds a run of a different config or data.
@@ -152,6 +163,7 @@ def pretrain(cfg: Config, run_dir, *, data_root=None, seqs=None, progress: bool 
     mesh = parallel.make_mesh()
     local_b = parallel.local_batch_size(cfg.train.batch_size, mesh)
     scfg = step_config(cfg)
+    step = step or train_step
     mngr = checkpoint.manager(run_dir)
     try:
         graphdef, target = state_lib.abstract(cfg)
@@ -162,8 +174,6 @@ def pretrain(cfg: Config, run_dir, *, data_root=None, seqs=None, progress: bool 
         start, total = int(state.step), cfg.train.steps
         if start >= total:
             return state
-        from jaxvo import data
-
         seed = cfg.train.seed if jax.process_count() == 1 else cfg.train.seed * 4096 + jax.process_index()
         batches = data.random_windows(seq_list, cfg.model.window + cfg.train.stride,
                                       size=(cfg.model.height, cfg.model.width), batch_size=local_b,
@@ -172,10 +182,10 @@ def pretrain(cfg: Config, run_dir, *, data_root=None, seqs=None, progress: bool 
         with data.prefetch(batches) as it, Progress(run_dir, start=start, total=total,
                                                     show=progress and jax.process_index() == 0,
                                                     write=jax.process_index() == 0) as log:
-            for step in range(start + 1, total + 1):
-                state, metrics = train_step(state, parallel.shard_batch(next(it), mesh), cfg=scfg, graphdef=graphdef)
-                log.log(step, jax.device_get(metrics))
-                if step % every == 0 or step == total:
+            for i in range(start + 1, total + 1):
+                state, metrics = step(state, parallel.shard_batch(next(it), mesh), cfg=scfg, graphdef=graphdef)
+                log.log(i, jax.device_get(metrics))
+                if i % every == 0 or i == total:
                     checkpoint.save(mngr, state, rec)
         return state
     finally:

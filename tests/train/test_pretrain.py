@@ -1,0 +1,150 @@
+"""Pretraining on the tiny config: loss goes down, resume == uninterrupted, checkpoints, guards.
+
+All runs use the standard objective (the cheapest step to compile) and share one compiled
+step through a module-scoped, trace-counting jit: every run below goes through it, so the
+trace-once property is checked across fresh runs, resumption and a changed `train.steps`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+
+import chex
+import jax
+import numpy as np
+import orbax.checkpoint as ocp
+import pytest
+
+from jaxvo import cli
+from jaxvo.config import from_dict, override, tiny, to_dict
+from jaxvo.train import checkpoint, parallel, pretrain
+from jaxvo.train import state as state_lib
+
+STEPS, HALF = 30, 20
+SET = ["train.objective=standard", "train.checkpoint_every=10"]
+
+
+def _cfg(steps, extra=()):
+    return override(tiny(), SET + [f"train.steps={steps}", *extra])
+
+
+@pytest.fixture(scope="module")
+def step():
+    chex.clear_trace_counter()
+    counted = chex.assert_max_traces(pretrain.step_fn, n=1)
+    return jax.jit(counted, static_argnames=("cfg", "graphdef"), donate_argnums=0)
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory, step):
+    """`full`: 30 steps at once; `resumed`: 20 steps, then resumed to 30."""
+    root = tmp_path_factory.mktemp("runs")
+    full, resumed = root / "full", root / "resumed"
+    final = pretrain.pretrain(_cfg(STEPS), full, progress=False, step=step)
+    pretrain.pretrain(_cfg(HALF), resumed, progress=False, step=step)
+    again = pretrain.pretrain(_cfg(STEPS), resumed, progress=False, step=step)
+    return {"full": full, "resumed": resumed, "final": jax.device_get(final), "again": jax.device_get(again)}
+
+
+def _rows(run_dir):
+    return [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
+
+
+def test_loss_decreases_over_thirty_steps(runs):
+    loss = np.array([r["loss"] for r in _rows(runs["full"])])
+    assert len(loss) == STEPS and np.all(np.isfinite(loss))
+    assert loss[-8:].mean() < 0.9 * loss[:8].mean(), loss
+
+
+def test_resumed_run_matches_uninterrupted_run(runs):
+    a, b = runs["final"], runs["again"]
+    assert int(a.step) == int(b.step) == STEPS
+    chex.assert_trees_all_close(a.params, b.params, rtol=1e-4, atol=1e-6)
+    chex.assert_trees_all_close(a.opt_state, b.opt_state, rtol=1e-4, atol=1e-7)
+    chex.assert_trees_all_close(a.source_stats, b.source_stats, rtol=1e-4, atol=1e-6)
+    assert [r["step"] for r in _rows(runs["resumed"])] == list(range(1, STEPS + 1))
+    # The data order resumed too: the resumed run's losses are the uninterrupted run's.
+    np.testing.assert_allclose([r["loss"] for r in _rows(runs["resumed"])],
+                               [r["loss"] for r in _rows(runs["full"])], rtol=1e-4)
+
+
+def test_checkpoint_holds_state_and_config(runs):
+    run = runs["full"]
+    steps = sorted(int(p.name) for p in run.iterdir() if p.name.isdigit())
+    assert steps == [10, 20, 30]
+    assert not [p for p in run.iterdir() if "tmp" in p.name]
+    mngr = checkpoint.manager(run, create=False)
+    raw = mngr.restore(30, args=ocp.args.Composite(state=ocp.args.StandardRestore(), config=ocp.args.JsonRestore()))
+    mngr.close()
+    assert set(raw["state"]) == {"params", "opt_state", "source_stats", "step", "key"}
+    assert int(raw["state"]["step"]) == STEPS
+    rec = raw["config"]
+    assert rec["jaxvo_version"] and from_dict(rec["config"]) == _cfg(STEPS)
+    assert json.loads((run / "config.json").read_text()) == rec
+    # Collected F_s moved away from the initial (0, 1) statistics.
+    means = np.array([v["mean"] if isinstance(v, dict) else v[0] for v in raw["state"]["source_stats"].values()])
+    assert np.any(np.abs(means) > 1e-3)
+
+
+def test_load_pretrained_returns_latest_and_ignores_uncommitted(runs):
+    run = runs["full"]
+    (run / "40.orbax-checkpoint-tmp-1234").mkdir()  # a save killed before its rename
+    try:
+        pre = checkpoint.load_pretrained(run)
+    finally:
+        os.rmdir(run / "40.orbax-checkpoint-tmp-1234")
+    assert pre.step == STEPS and pre.cfg == _cfg(STEPS)
+    chex.assert_trees_all_close(pre.params, runs["final"].params)
+    chex.assert_trees_all_equal_structs(pre.source_stats, runs["final"].source_stats)
+    assert jax.tree.structure(pre.params) == jax.tree.structure(state_lib.create(pre.cfg)[1].params)
+
+
+def test_load_pretrained_errors_name_the_directory(tmp_path):
+    with pytest.raises(FileNotFoundError, match="missing"):
+        checkpoint.load_pretrained(tmp_path / "missing")
+    with pytest.raises(FileNotFoundError, match=str(tmp_path)):
+        checkpoint.load_pretrained(tmp_path)
+
+
+def test_config_mismatch_is_an_error_naming_the_fields(runs, capsys):
+    with pytest.raises(ValueError, match=r"train\.lr.*model\.window|model\.window.*train\.lr"):
+        pretrain.pretrain(_cfg(STEPS, ["train.lr=0.5", "model.window=4"]), runs["full"], progress=False)
+    # Through the CLI: exit 2 and one line; a finished run with more --steps is not a mismatch.
+    code = cli.main(["pretrain", "--config", "tiny", "--set", "train.objective=standard",
+                     "--set", "train.lr=0.5", "--out", str(runs["full"]), "--no-progress"])
+    assert code == 2 and "train.lr" in capsys.readouterr().err
+    code = cli.main(["pretrain", "--config", "tiny", *sum([["--set", s] for s in SET], []),
+                     "--out", str(runs["full"]), "--steps", str(STEPS), "--no-progress"])
+    assert code == 0 and f"step {STEPS} of {STEPS}" in capsys.readouterr().out
+
+
+def test_non_finite_batch_skips_the_update(runs, step):
+    cfg = _cfg(STEPS)
+    graphdef, target = state_lib.abstract(cfg)
+    mesh = parallel.make_mesh()
+    mngr = checkpoint.manager(runs["full"], create=False)
+    state = checkpoint.restore(mngr, target, sharding=parallel.replicated(mesh))
+    mngr.close()
+    before = jax.device_get(state)
+    n = cfg.model.window + cfg.train.stride
+    images = np.full((cfg.train.batch_size, n, cfg.model.height, cfg.model.width, 3), 0.5, np.float32)
+    images[0, 1, 3, 4] = np.nan
+    K = np.tile(np.array([[50.0, 0, 48], [0, 50, 16], [0, 0, 1]], np.float32), (cfg.train.batch_size, 1, 1))
+    batch = parallel.shard_batch({"images": images, "K": K}, mesh)
+    state, metrics = step(state, batch, cfg=pretrain.step_config(cfg), graphdef=graphdef)
+    assert int(metrics["skipped"]) == 1 and not np.isfinite(float(metrics["loss"]))
+    assert int(state.step) == STEPS + 1
+    chex.assert_trees_all_equal(jax.device_get(state.params), before.params)
+    chex.assert_trees_all_equal(jax.device_get(state.source_stats), before.source_stats)
+    chex.assert_trees_all_equal(jax.device_get(state.opt_state), before.opt_state)
+
+
+def test_record_roundtrip_and_differences():
+    a = checkpoint.record(_cfg(5), {"root": "x", "seqs": ["00"]})
+    b = checkpoint.record(_cfg(50, ["train.checkpoint_every=7"]), {"root": "x", "seqs": ["00"]})
+    assert checkpoint.differences(a, b) == []  # steps / checkpoint_every may change on resume
+    c = checkpoint.record(_cfg(5, ["meta.first_order=True"]), {"root": "x", "seqs": ["00", "01"]})
+    diff = checkpoint.differences(a, c)
+    assert any(d.startswith("meta.first_order") for d in diff) and any(d.startswith("data.seqs") for d in diff)
+    assert from_dict(json.loads(json.dumps(to_dict(_cfg(5))))) == _cfg(5)
