@@ -1,7 +1,7 @@
 """Pretraining on the tiny config: loss goes down, resume == uninterrupted, checkpoints, guards.
 
 All runs use the standard objective (the cheapest step to compile) and share one compiled
-step through a module-scoped, trace-counting jit: every run below goes through it, so the
+step through a session-scoped (conftest.py), trace-counting jit: every run below goes through it, so the
 trace-once property is checked across fresh runs, resumption and a changed `train.steps`.
 """
 
@@ -27,13 +27,6 @@ SET = ["train.objective=standard", "train.checkpoint_every=10"]
 
 def _cfg(steps, extra=()):
     return override(tiny(), SET + [f"train.steps={steps}", *extra])
-
-
-@pytest.fixture(scope="module")
-def step():
-    chex.clear_trace_counter()
-    counted = chex.assert_max_traces(pretrain.step_fn, n=1)
-    return jax.jit(counted, static_argnames=("cfg", "graphdef"), donate_argnums=0)
 
 
 @pytest.fixture(scope="module")
