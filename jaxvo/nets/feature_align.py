@@ -109,8 +109,13 @@ def stream_stats(source: dict[str, FeatureStats], batch: int) -> dict[str, Featu
 
 
 def update_source(source, observed, momentum: float):
-    """EMA of the observed statistics during training: the collected source statistics `F_s`."""
-    return {
-        k: FeatureStats(*(momentum * s + (1 - momentum) * o for s, o in zip(source[k], observed[k])))
-        for k in source
-    }
+    """EMA of the observed statistics during training: the collected source statistics `F_s`.
+
+    Layers absent from `observed` (MaskNet when the mask is off) keep their statistics.
+    """
+    def ema(k):
+        if k not in observed:
+            return source[k]
+        return FeatureStats(*(momentum * s + (1 - momentum) * o for s, o in zip(source[k], observed[k])))
+
+    return {k: ema(k) for k in source}

@@ -82,8 +82,7 @@ def step_fn(state: TrainState, batch: dict, *, cfg: Config, graphdef) -> tuple[T
     updates, opt_state = optimizer.update(grads, state.opt_state, state.params)
     params = optax.apply_updates(state.params, updates)
     # Only layers that ran update F_s (MaskNet's do not with `loss.use_mask=False`).
-    seen = {k: state.source_stats[k] for k in observed}
-    source_stats = {**state.source_stats, **update_source(seen, observed, cfg.meta.source_momentum)}
+    source_stats = update_source(state.source_stats, observed, cfg.meta.source_momentum)
 
     grad_norm = optax.tree.norm(grads)
     ok = jnp.isfinite(loss) & jnp.isfinite(grad_norm)

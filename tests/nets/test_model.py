@@ -141,3 +141,10 @@ def test_conv_lstm_off_has_no_carry_and_fewer_params():
 def test_bad_model_config_is_a_clear_error():
     with pytest.raises(ValueError, match="num_scales"):
         model.init(jax.random.PRNGKey(0), dataclasses.replace(CFG, num_scales=5))
+
+
+def test_source_statistics_keep_layers_that_did_not_run():
+    src = {"a": fa.FeatureStats(jnp.zeros(()), jnp.ones(())), "b": fa.FeatureStats(jnp.ones(()), jnp.ones(()))}
+    new = fa.update_source(src, {"a": fa.FeatureStats(jnp.array(1.0), jnp.array(1.0))}, 0.5)
+    np.testing.assert_allclose(new["a"].mean, 0.5)
+    assert new["b"] is src["b"]
