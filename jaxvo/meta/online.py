@@ -1,0 +1,347 @@
+"""Online adaptation (section 4, Eq. 2 / Eq. 3): a pretrained model runs over a stream and adapts.
+
+Batch 1. Windows `W_k` of `N = cfg.model.window` frames start `s = cfg.adapt.stride` frames
+apart (`1 <= s <= N - 1`); the newest frame of `W_k` is `t = k s + N - 1`. Feature alignment
+uses `beta = cfg.meta.beta` (paper: 0.5) when `cfg.meta.feature_align`, else 1.0 (plain LN);
+the stream state starts at `initial_state(F_s)` (`F_0 = F_s`, zero ConvLSTM) and is handed
+from window to window after frame `carry_index = s - 1`, i.e. it is the state *before* the
+next window's first frame.
+
+Order of events per step (causal: a frame's pose is predicted by parameters that have seen
+only earlier frames, and only then may an update use it):
+
+- `none`:  pose of `W_t`'s newest pairs from a forward at the frozen theta.
+- `naive` (Eq. 2): `(L, g) = value_and_grad L(theta_t, W_t)`; the poses come from that same
+  forward at theta_t (which has seen frames < t only); then `theta_{t+1} = Adam(theta_t, g)`.
+- `meta` (Eq. 3): with `D_i = W_{t-s}` (previous window) and `D_{i+1} = W_t`,
+  `meta_value_and_grad(theta_t, S_i, D_i, D_{i+1})`; the poses of `W_t`'s newest pairs are read
+  from the outer forward at `theta' = theta_t - alpha grad L(theta_t, D_i)` (seen: frames < t);
+  then theta is updated with the meta-gradient. The state carried to the next step is the inner
+  forward's state, the state before `D_{i+1}` (i.e. `S_{i+1}`), so the next step's inner loss on
+  `D_{i+1}` starts where this one's outer loss did.
+
+The first window gives all its `N - 1` pairs. In `none`/`naive` it is an ordinary step; in
+`meta` it has no previous window, so the same jitted step runs with `D_i = D_{i+1} = W_0`,
+reads the poses from the inner forward at theta_0 (a plain forward) and applies no update.
+After the first window each step emits its newest `s` pairs. With `s > 1`, frames after the
+last complete window get their poses from one frozen forward on the window ending at the last
+frame (current theta, carried state; no update).
+
+Updates: `optax.adam(cfg.adapt.lr, b1, b2)` with the pretraining betas (paper: 0.9, 0.99), no
+weight decay; the optimizer state lives in `OnlineState`. A non-finite loss or gradient keeps
+the previous parameters and optimizer state (`jnp.where` inside the step) and is counted in
+`OnlineState.skips`; a non-finite stream state keeps the previous one. On the host a non-finite
+relative pose is replaced by the last finite one and counted.
+
+One jit site per mode (`make_step`), traced once (`chex.assert_max_traces`); the online state
+is donated, and poses leave the device each step as NumPy, so memory stays flat.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import resource
+import time
+import uuid
+from pathlib import Path
+from typing import Any, Callable, NamedTuple
+
+import chex
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from jaxvo.config import Config
+from jaxvo.geometry import pose_vec_to_matrix
+from jaxvo.meta.objective import meta_value_and_grad, naive_value_and_grad
+from jaxvo.meta.task import StreamState, initial_state, task_loss
+
+MODES = ("none", "naive", "meta")
+
+
+class OnlineState(NamedTuple):
+    """Everything the online step carries from window to window (donated to the step)."""
+
+    params: Any  # theta_t
+    opt_state: Any  # Adam state (`()` for `none`)
+    stream: StreamState  # feature statistics and ConvLSTM state before the next window (meta: before D_i)
+    prev: dict  # meta: the previous window D_i (`images` (1, N, H, W, 3), `K` (1, 3, 3)); {} otherwise
+    step: jax.Array  # int32, windows processed
+    skips: jax.Array  # int32, updates skipped for a non-finite loss or gradient
+
+
+def feature_beta(cfg: Config) -> float:
+    """Feature-alignment rate at run time: `cfg.meta.beta` (paper: 0.5), or 1.0 without alignment."""
+    return cfg.meta.beta if cfg.meta.feature_align else 1.0
+
+
+def make_optimizer(cfg: Config) -> optax.GradientTransformation:
+    """The run-time outer update: Adam at `cfg.adapt.lr` with the paper's betas (0.9, 0.99)."""
+    return optax.adam(cfg.adapt.lr, b1=cfg.train.adam_b1, b2=cfg.train.adam_b2)
+
+
+def _check(cfg: Config, online: str) -> None:
+    """Validates the mode and the stride against the window length."""
+    if online not in MODES:
+        raise ValueError(f"online mode {online!r}: expected one of {', '.join(MODES)}")
+    n, s = cfg.model.window, cfg.adapt.stride
+    if not 1 <= s <= n - 1:
+        raise ValueError(f"adapt.stride={s}: must be between 1 and window-1={n - 1} so that every pair gets a pose")
+
+
+def init_online_state(params, source_stats: dict, cfg: Config, *, online: str) -> OnlineState:
+    """The online state at the start of a stream: a copy of theta, fresh Adam, `F_0 = F_s`.
+
+    Args:
+        params: pretrained theta (copied: the step donates its state).
+        source_stats: `F_s`, `{name: FeatureStats(mean (), var ())}`.
+        cfg: configuration.
+        online: 'none', 'naive' or 'meta'.
+
+    Returns:
+        the OnlineState.
+    """
+    _check(cfg, online)
+    opt_state = () if online == "none" else make_optimizer(cfg).init(params)
+    m = cfg.model
+    prev = {}
+    if online == "meta":
+        prev = {"images": jnp.zeros((1, m.window, m.height, m.width, 3), jnp.float32),
+                "K": jnp.zeros((1, 3, 3), jnp.float32)}
+    state = OnlineState(params, opt_state, initial_state(source_stats, cfg, 1), prev,
+                        jnp.zeros((), jnp.int32), jnp.zeros((), jnp.int32))
+    # Fresh, distinct buffers: the step donates its state, and neither the caller's params nor
+    # shared constants (broadcast statistics, zero moments) may be donated or donated twice.
+    return jax.tree.map(lambda x: jnp.array(x, copy=True), state)
+
+
+def _all_finite(tree) -> jax.Array:
+    """True when every leaf of `tree` is finite."""
+    leaves = [jnp.all(jnp.isfinite(x)) for x in jax.tree.leaves(tree)]
+    return jnp.all(jnp.stack(leaves)) if leaves else jnp.bool_(True)
+
+
+def _select(pred, a, b):
+    """`a` where `pred` else `b`, leaf by leaf (a scalar `pred`)."""
+    return jax.tree.map(lambda x, y: jnp.where(pred, x, y), a, b)
+
+
+def _update(opt, state: OnlineState, loss, grads, apply):
+    """Adam step guarded against non-finite loss/gradients -> (params, opt_state, skips)."""
+    updates, opt_state = opt.update(grads, state.opt_state, state.params)
+    params = optax.apply_updates(state.params, updates)
+    finite = jnp.isfinite(loss) & _all_finite(grads)
+    take = finite & apply
+    skips = state.skips + (apply & ~finite).astype(jnp.int32)
+    return _select(take, params, state.params), _select(take, opt_state, state.opt_state), skips
+
+
+def _outputs(pose: jax.Array, loss: jax.Array) -> dict:
+    """What leaves the device each step: relative poses `(N - 1, 4, 4)` and the loss."""
+    return {"T_prev_cur": pose_vec_to_matrix(pose[0]), "loss": loss}
+
+
+def _check_window(window: dict, cfg: Config) -> None:
+    """Asserts a batch-1 window at the model's resolution."""
+    m = cfg.model
+    chex.assert_shape(window["images"], (1, m.window, m.height, m.width, 3))
+    chex.assert_shape(window["K"], (1, 3, 3))
+
+
+def _frozen_step(state: OnlineState, window: dict, *, task_kw) -> tuple[OnlineState, dict]:
+    """`none`: a forward at the frozen theta."""
+    _check_window(window, task_kw["cfg"])
+    loss, aux = task_loss(state.params, state.stream, window, **task_kw)
+    stream = _select(_all_finite(aux["state"]), aux["state"], state.stream)
+    return state._replace(stream=stream, step=state.step + 1), _outputs(aux["pose"], loss)
+
+
+def _naive_step(state: OnlineState, window: dict, *, task_kw, opt) -> tuple[OnlineState, dict]:
+    """`naive` (Eq. 2): loss, gradient and poses from one forward on W_t at theta_t; then Adam."""
+    _check_window(window, task_kw["cfg"])
+    (loss, aux), grads = naive_value_and_grad(state.params, state.stream, window, **task_kw)
+    params, opt_state, skips = _update(opt, state, loss, grads, jnp.bool_(True))
+    stream = _select(_all_finite(aux["state"]), aux["state"], state.stream)
+    new = OnlineState(params, opt_state, stream, state.prev, state.step + 1, skips)
+    return new, _outputs(aux["pose"], loss)
+
+
+def _meta_step(state: OnlineState, window: dict, *, task_kw, opt, alpha, first_order) -> tuple[OnlineState, dict]:
+    """`meta` (Eq. 3): D_i = previous window, D_{i+1} = W_t; poses from the outer forward at theta'."""
+    _check_window(window, task_kw["cfg"])
+    first = state.step == 0
+    d_i = _select(first, window, state.prev)
+    (loss, aux), grads = meta_value_and_grad(state.params, state.stream, d_i, window, alpha=alpha,
+                                             first_order=first_order, **task_kw)
+    pose = jnp.where(first, aux["inner"]["pose"], aux["outer"]["pose"])
+    loss = jnp.where(first, aux["inner_loss"], loss)
+    params, opt_state, skips = _update(opt, state, loss, grads, ~first)
+    mid = aux["inner"]["state"]  # S_{i+1}: the state before D_{i+1} = W_t
+    stream = _select(first | ~_all_finite(mid), state.stream, mid)
+    new = OnlineState(params, opt_state, stream, window, state.step + 1, skips)
+    return new, _outputs(pose, loss)
+
+
+def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) -> Callable:
+    """The jitted online step of one mode: `step(state, window) -> (state, outputs)`.
+
+    Args:
+        graphdef: network structure.
+        cfg: configuration (window, stride, beta, learning rates).
+        online: 'none', 'naive' (Eq. 2) or 'meta' (Eq. 3).
+        first_order: meta only: the first-order meta-gradient instead of the exact one.
+
+    Returns:
+        a jitted function of `(OnlineState, {'images' (1, N, H, W, 3), 'K' (1, 3, 3)})` returning
+        the new state and `{'T_prev_cur' (N - 1, 4, 4), 'loss' ()}`. The state is donated; the
+        function may be traced only once (`chex.assert_max_traces`, counted per returned
+        object); reuse it across sequences of the same config to compile once.
+    """
+    _check(cfg, online)
+    task_kw = dict(graphdef=graphdef, cfg=cfg, beta=feature_beta(cfg), carry_index=cfg.adapt.stride - 1)
+    if online == "none":
+        body = functools.partial(_frozen_step, task_kw=task_kw)
+    elif online == "naive":
+        body = functools.partial(_naive_step, task_kw=task_kw, opt=make_optimizer(cfg))
+    else:
+        body = functools.partial(_meta_step, task_kw=task_kw, opt=make_optimizer(cfg),
+                                 alpha=cfg.meta.inner_lr, first_order=bool(first_order))
+    functools.update_wrapper(body, body.func)
+    # chex counts traces per (definition stack, source, name): a unique name makes the count
+    # per step object, so several steps (modes, configs) may live in one process.
+    body.__name__ = f"{body.func.__name__}[{online}{'/first-order' if first_order else ''}/{uuid.uuid4().hex[:8]}]"
+    return jax.jit(chex.assert_max_traces(body, n=1), donate_argnums=0)
+
+
+def _peak_rss_mb() -> float:
+    """Peak resident memory of this process (MiB)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def _evaluation(seq, est: np.ndarray) -> dict:
+    """The benchmark protocol of the sequence: TUM RPE/ATE by stamps, else KITTI by index."""
+    from jaxvo.eval import Trajectory, evaluate
+
+    gt = np.asarray(seq.gt_poses, np.float64)
+    if seq.kind == "tum":
+        return evaluate(Trajectory(gt, seq.stamps), Trajectory(est, seq.stamps), fmt="tum", align="scale")
+    path = float(np.sum(np.linalg.norm(np.diff(gt[:, :3, 3], axis=0), axis=1)))
+    lengths = None
+    if path < 900.0:  # the devkit's 100..800 m segments need a long path: label shorter ones
+        lengths = tuple(float(x) for x in np.round([path / 4, path / 2], 2) if x > 0) or None
+    return evaluate(gt, est, fmt="kitti", align="scale", lengths=lengths)
+
+
+def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, online: str | None = None,
+                   first_order: bool | None = None, out_dir: str | os.PathLike, step: Callable | None = None,
+                   progress: bool = True, prefetch_buffer: int = 2, info: dict | None = None) -> dict:
+    """Runs the model over `seq` while it adapts online, writing poses as they are estimated.
+
+    Args:
+        seq: a `jaxvo.data.Sequence` (at least `cfg.model.window` frames).
+        cfg: configuration; `cfg.adapt` gives mode, learning rate and stride.
+        graphdef, params, source_stats: the pretrained model (`F_s` for feature alignment).
+        online: 'none', 'naive' or 'meta' (default `cfg.adapt.online`).
+        first_order: meta only: first-order meta-gradient (default `cfg.meta.first_order`).
+        out_dir: where `poses_kitti.txt`, `poses_tum.txt` (flushed per pose) and `metrics.json`
+            are written.
+        step: a step from `make_step` for the same graphdef, cfg and mode (to compile once across
+            runs); built when None.
+        progress: show a tqdm bar (stderr).
+        prefetch_buffer: windows loaded ahead in a background thread.
+        info: extra JSON-ready entries for the metrics (e.g. the checkpoint).
+
+    Returns:
+        the metrics dict also written to `metrics.json`: `frames`, `windows`, `fps` (frames per
+        second of wall time with forward, loss, backward and update, compile excluded),
+        `compile_s`, `wall_s`, `step_ms`, `online`, `meta_grad`, `nonfinite_skips`,
+        `nonfinite_poses`, `loss_mean`, `peak_rss_mb`, and with ground truth `eval` plus its
+        headline numbers (`t_err`, `r_err` or `rpe_trans_rmse`, `ate_rmse`) and `align`.
+    """
+    from tqdm import tqdm
+
+    from jaxvo.data import prefetch, stream_windows, window_starts
+    from jaxvo.eval import TrajectoryWriter, to_json
+
+    online = cfg.adapt.online if online is None else online
+    first_order = cfg.meta.first_order if first_order is None else bool(first_order)
+    _check(cfg, online)
+    n, stride = cfg.model.window, cfg.adapt.stride
+    size = (cfg.model.height, cfg.model.width)
+    if seq.num_frames < n:
+        raise ValueError(f"sequence {seq.name}: {seq.num_frames} frames, fewer than the window of {n}")
+    step = step or make_step(graphdef, cfg, online=online, first_order=first_order)
+    state = init_online_state(params, source_stats, cfg, online=online)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    starts = window_starts(seq.num_frames, n, stride=stride)
+    last_end = int(starts[-1]) + n - 1
+    stamps = np.asarray(seq.stamps, np.float64)
+
+    T_w = np.eye(4)
+    poses = [T_w]
+    last_rel = np.eye(4)
+    step_s, losses = [], []
+    bad_poses = 0
+
+    def emit(rel: np.ndarray, frames: np.ndarray, writer) -> None:
+        nonlocal T_w, last_rel, bad_poses
+        for T, i in zip(rel, frames):
+            if not np.all(np.isfinite(T)):
+                T, bad_poses = last_rel, bad_poses + 1
+            last_rel = T
+            T_w = T_w @ T
+            poses.append(T_w)
+            writer.write(T_w, stamps[i])
+
+    t_start = time.perf_counter()
+    with TrajectoryWriter(out_dir / "poses_kitti.txt", out_dir / "poses_tum.txt") as writer, \
+            prefetch(stream_windows(seq, n, size=size, stride=stride), prefetch_buffer) as windows, \
+            tqdm(total=len(starts), unit="win", desc=f"adapt {online}", disable=not progress) as bar:
+        writer.write(T_w, stamps[0])
+        for k, win in enumerate(windows):
+            t0 = time.perf_counter()
+            state, out = step(state, {"images": win["images"][None], "K": win["K"][None]})
+            rel = np.asarray(out["T_prev_cur"], np.float64)  # waits for the step
+            step_s.append(time.perf_counter() - t0)
+            losses.append(float(out["loss"]))
+            emit(rel if k == 0 else rel[-stride:], win["indices"][1:] if k == 0 else win["indices"][-stride:], writer)
+            bar.update(1)
+            if k == 0:
+                bar.set_postfix(compile=f"{step_s[0]:.1f}s")
+        if last_end < seq.num_frames - 1:  # s > 1: the frames after the last complete window
+            from jaxvo.data import load_window
+
+            tail = load_window(seq, np.arange(seq.num_frames - n, seq.num_frames), size)
+            frozen = make_step(graphdef, cfg, online="none")
+            t0 = time.perf_counter()
+            state, out = frozen(state, {"images": tail["images"][None], "K": tail["K"][None]})
+            rel = np.asarray(out["T_prev_cur"], np.float64)
+            step_s.append(time.perf_counter() - t0)
+            left = seq.num_frames - 1 - last_end
+            emit(rel[-left:], tail["indices"][-left:], writer)
+    wall_s = time.perf_counter() - t_start
+
+    steady = np.median(step_s[1:]) if len(step_s) > 1 else 0.0
+    compile_s = max(step_s[0] - steady, 0.0)
+    finite_losses = [x for x in losses if np.isfinite(x)]
+    metrics: dict = {
+        "sequence": seq.name, "kind": seq.kind, "frames": len(poses), "windows": len(starts),
+        "online": online, "meta_grad": ("first-order" if first_order else "exact") if online == "meta" else None,
+        "fps": len(poses) / max(wall_s - compile_s, 1e-9), "compile_s": compile_s, "wall_s": wall_s,
+        "step_ms": 1e3 * float(steady), "nonfinite_skips": int(state.skips), "nonfinite_poses": bad_poses,
+        "loss_mean": float(np.mean(finite_losses)) if finite_losses else float("nan"),
+        "config": cfg.name, "size": list(size), "window": n, "stride": stride, "lr": cfg.adapt.lr,
+        "optimizer": "adam" if online != "none" else None, "beta": feature_beta(cfg),
+        "inner_lr": cfg.meta.inner_lr if online == "meta" else None,
+        "peak_rss_mb": _peak_rss_mb(), "device": jax.devices()[0].platform, **(info or {}),
+    }
+    if seq.gt_poses is not None:
+        result = _evaluation(seq, np.stack(poses))
+        keys = ("t_err", "r_err") if result["format"] == "kitti" else ("rpe_trans_rmse",)
+        metrics.update({k: result[k] for k in keys + ("ate_rmse", "align", "protocol")})
+        metrics["eval"] = result
+    (out_dir / "metrics.json").write_text(to_json(metrics) + "\n")
+    return metrics

@@ -1,0 +1,235 @@
+"""Online adaptation: every mode end to end, causality, state threading, interruption, the
+non-finite guard, trace-once and the CLI.
+
+The network is the `tiny` config narrowed to 16x32 with 2-channel layers (like tests/meta): it
+keeps every part (ConvLSTM, aligned LN, MaskNet, 2 scales) but compiles the exact meta-gradient
+in seconds rather than minutes on a shared 2-core CPU. Compiled steps are shared through
+module-scoped fixtures, so each (mode, meta-gradient) compiles once for the whole file.
+"""
+
+import dataclasses
+import json
+import types
+
+import chex
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxvo import config
+from jaxvo.data import open_sequence
+from jaxvo.data.synth import ensure_dataset
+from jaxvo.eval import read_kitti, read_tum
+from jaxvo.meta.online import adapt_sequence, init_online_state, make_step
+from jaxvo.nets import model
+
+CFG = dataclasses.replace(
+    config.tiny(), name="tiny-micro",
+    model=dataclasses.replace(
+        config.tiny().model, height=16, width=32, window=3, depth_channels=(2, 4), depth_kernels=(3, 3),
+        pose_channels=(2, 4), pose_kernels=(3, 3), pose_hidden=4, mask_channels=(2, 4), mask_kernels=(3, 3)),
+)
+FRAMES = 12
+N = CFG.model.window
+MODES = [("none", False), ("naive", False), ("meta", False), ("meta", True)]
+
+
+class Altered:
+    """A sequence whose frame `i` is `fn(i, image)`; everything else is the original's."""
+
+    def __init__(self, seq, fn):
+        self._seq, self._fn = seq, fn
+
+    def __getattr__(self, name):
+        return getattr(self._seq, name)
+
+    def load_image(self, i):
+        return self._fn(i, self._seq.load_image(i))
+
+
+@pytest.fixture(scope="module")
+def world(tmp_path_factory):
+    root = ensure_dataset("town_fog", seqs=["09"], frames=FRAMES, size=(CFG.model.height, CFG.model.width),
+                          seed=0, root=tmp_path_factory.mktemp("synth"), workers=1)
+    graphdef, params, stats = model.init(jax.random.PRNGKey(0), CFG.model)
+    return types.SimpleNamespace(root=root, seq=open_sequence("09", data_root=root), graphdef=graphdef,
+                                 params=params, stats=stats)
+
+
+@pytest.fixture(scope="module")
+def steps(world):
+    cache = {}
+
+    def get(online, first_order=False, cfg=CFG):
+        key = (online, first_order, cfg)
+        if key not in cache:
+            cache[key] = make_step(world.graphdef, cfg, online=online, first_order=first_order)
+        return cache[key]
+
+    return get
+
+
+@pytest.fixture(scope="module")
+def adapt(world, steps, tmp_path_factory):
+    """`adapt(online, first_order, seq=None, cfg=CFG, out=None) -> (metrics, kitti poses, out_dir)`; plain runs cached."""
+    cache = {}
+
+    def run(online, first_order=False, seq=None, cfg=CFG, out=None):
+        key = (online, first_order, cfg)
+        if seq is None and key in cache:
+            return cache[key]
+        out = out or tmp_path_factory.mktemp(f"{online}{'_fo' if first_order else ''}")
+        m = adapt_sequence(seq or world.seq, cfg, world.graphdef, world.params, world.stats, online=online,
+                           first_order=first_order, out_dir=out, step=steps(online, first_order, cfg),
+                           progress=False)
+        result = (m, read_kitti(out / "poses_kitti.txt"), out)
+        if seq is None:
+            cache[key] = result
+        return result
+
+    return run
+
+
+@pytest.mark.parametrize("online,first_order", MODES)
+def test_adapt_writes_one_pose_per_frame_and_metrics(adapt, world, online, first_order):
+    m, est, out = adapt(online, first_order)
+    assert est.shape == (FRAMES, 4, 4) and np.all(np.isfinite(est))
+    np.testing.assert_allclose(est[0], np.eye(4), atol=1e-12)
+    tum = read_tum(out / "poses_tum.txt")
+    np.testing.assert_allclose(tum.stamps, world.seq.stamps, atol=1e-6)
+    saved = json.loads((out / "metrics.json").read_text())
+    assert saved == json.loads(json.dumps(m, default=float))  # metrics.json holds the returned dict
+    assert saved["frames"] == FRAMES and saved["windows"] == FRAMES - N + 1
+    assert saved["online"] == online
+    assert saved["meta_grad"] == (("first-order" if first_order else "exact") if online == "meta" else None)
+    assert saved["fps"] > 0 and saved["compile_s"] >= 0 and saved["nonfinite_skips"] == 0
+    assert saved["align"] == "scale" and "NON-STANDARD" in saved["protocol"]
+    assert np.isfinite(saved["t_err"]) and np.isfinite(saved["r_err"]) and np.isfinite(saved["ate_rmse"])
+
+
+def test_adaptation_changes_the_estimate(adapt):
+    frozen, naive, meta = adapt("none")[1], adapt("naive")[1], adapt("meta", True)[1]
+    assert not np.allclose(frozen, naive, atol=1e-7) and not np.allclose(frozen, meta, atol=1e-7)
+
+
+@pytest.mark.parametrize("online,first_order", MODES)
+def test_pose_of_frame_t_ignores_later_frames(adapt, world, online, first_order):
+    """Causality: the pose of frame t is fixed before frames t+1.. are seen (as input or by an update)."""
+    t = 7
+    noise = np.random.default_rng(1)
+
+    def scramble(i, img):
+        return noise.integers(0, 256, img.shape, dtype=np.uint8) if i > t else img
+
+    _, base, _ = adapt(online, first_order)
+    _, est, _ = adapt(online, first_order, seq=Altered(world.seq, scramble))
+    np.testing.assert_allclose(est[: t + 1], base[: t + 1], rtol=0, atol=1e-9)
+    assert not np.allclose(est[t + 1:], base[t + 1:], atol=1e-6)
+
+
+def test_meta_with_zero_learning_rates_reproduces_the_frozen_stream(adapt):
+    """State threading: with no update (lr = inner lr = 0) meta carries exactly the stream states
+    of the frozen run (the inner forward's state on D_i is S_{i+1}, where the outer forward on
+    D_{i+1} = W_t starts), so it predicts the frozen run's poses."""
+    cfg = config.override(CFG, ["adapt.lr=0.0", "meta.inner_lr=0.0"])
+    _, frozen, _ = adapt("none")
+    _, est, _ = adapt("meta", True, cfg=cfg)
+    np.testing.assert_allclose(est, frozen, rtol=1e-4, atol=1e-5)
+
+
+def test_stride_two_gives_every_frame_a_pose(adapt):
+    cfg = config.override(CFG, ["adapt.stride=2"])  # windows 0,2,..,8: frame 11 comes from the tail forward
+    m, est, _ = adapt("none", cfg=cfg)
+    assert est.shape == (FRAMES, 4, 4) and np.all(np.isfinite(est)) and m["stride"] == 2
+
+
+def test_interrupted_run_keeps_every_pose_so_far(adapt, world, tmp_path):
+    k = 8
+
+    def fail(i, img):
+        if i == k:
+            raise RuntimeError("camera unplugged")
+        return img
+
+    with pytest.raises(RuntimeError, match="camera unplugged"):
+        adapt("naive", seq=Altered(world.seq, fail), out=tmp_path)
+    out = tmp_path
+    est, tum = read_kitti(out / "poses_kitti.txt"), read_tum(out / "poses_tum.txt")
+    assert len(est) == k and len(tum.poses) == k and np.all(np.isfinite(est))
+    np.testing.assert_allclose(tum.stamps, world.seq.stamps[:k], atol=1e-6)
+    _, full, _ = adapt("naive")
+    np.testing.assert_allclose(est, full[:k], atol=1e-9)
+    assert not (out / "metrics.json").exists()
+
+
+def _window(seq, start, value=None):
+    from jaxvo.data import load_window
+
+    w = load_window(seq, np.arange(start, start + N), (CFG.model.height, CFG.model.width))
+    images = w["images"] if value is None else np.full_like(w["images"], value)
+    return {"images": jnp.asarray(images)[None], "K": jnp.asarray(w["K"])[None]}
+
+
+def test_nonfinite_window_skips_the_update_and_keeps_params(world, steps):
+    step = steps("naive")
+    state = init_online_state(world.params, world.stats, CFG, online="naive")
+    state, _ = step(state, _window(world.seq, 0))
+    before = jax.tree.map(np.asarray, state.params)
+    state, out = step(state, _window(world.seq, 1, np.nan))
+    assert int(state.skips) == 1 and not np.isfinite(float(out["loss"]))
+    jax.tree.map(np.testing.assert_array_equal, jax.tree.map(np.asarray, state.params), before)
+    state, out = step(state, _window(world.seq, 2))
+    assert int(state.skips) == 1 and np.isfinite(float(out["loss"]))
+    leaves = jax.tree.leaves(state.params)
+    assert all(np.all(np.isfinite(x)) for x in leaves)
+    assert any(not np.array_equal(x, y) for x, y in zip(leaves, jax.tree.leaves(before)))
+
+
+@pytest.mark.parametrize("online,first_order,skips", [("naive", False, N), ("meta", True, N + 1)])
+def test_nan_frame_is_skipped_counted_and_the_stream_recovers(adapt, world, online, first_order, skips):
+    """A NaN frame k spoils the windows that contain it (naive: N; meta: N + 1 task pairs)."""
+    k = 5
+
+    def spoil(i, img):
+        return np.full(img.shape, np.nan, np.float32) if i == k else img
+
+    m, est, _ = adapt(online, first_order, seq=Altered(world.seq, spoil))
+    assert m["nonfinite_skips"] == skips and m["nonfinite_poses"] > 0
+    assert est.shape == (FRAMES, 4, 4) and np.all(np.isfinite(est))
+    assert np.isfinite(m["loss_mean"]) and np.isfinite(m["t_err"])
+
+
+def test_step_is_traced_once(adapt, world, steps):
+    first, _, _ = adapt("naive")
+    again, _, _ = adapt("naive", seq=Altered(world.seq, lambda i, img: img))  # same step, no retrace
+    assert again["frames"] == FRAMES and again["compile_s"] < max(first["compile_s"], 0.5)
+    step = steps("none")
+    state = init_online_state(world.params, world.stats, CFG, online="none")
+    bigger = {"images": jnp.zeros((1, N + 1, CFG.model.height, CFG.model.width, 3)), "K": jnp.eye(3)[None]}
+    with pytest.raises(AssertionError, match="traced > 1"):
+        step(state, bigger)
+
+
+def test_cli_json(world, tmp_path, capsys):
+    from jaxvo.cli import main
+    from jaxvo.train import checkpoint, state as state_lib
+
+    run_dir = tmp_path / "run"
+    _, st = state_lib.create(CFG)
+    mngr = checkpoint.manager(run_dir)
+    checkpoint.save(mngr, st, checkpoint.record(CFG))
+    mngr.close()
+    out = tmp_path / "adapt"
+    argv = ["adapt", "--seq", "09", "--data", str(world.root), "--ckpt", str(run_dir), "--online", "none",
+            "--out", str(out), "--json", "--no-progress"]
+    assert main(argv) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed == json.loads((out / "metrics.json").read_text())
+    assert printed["frames"] == FRAMES and printed["online"] == "none" and printed["ckpt_step"] == int(st.step)
+    assert len(read_kitti(out / "poses_kitti.txt")) == FRAMES
+
+    assert main(argv[:-2] + ["--meta-grad", "exact", "--no-progress"]) == 2
+    assert main(argv + ["--set", "model.window=5"]) == 2
+    err = capsys.readouterr().err
+    assert "--meta-grad applies to --online meta" in err and "only adapt.* and meta.*" in err
