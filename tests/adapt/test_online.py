@@ -144,6 +144,17 @@ def test_stride_two_gives_every_frame_a_pose(adapt):
     assert est.shape == (FRAMES, 4, 4) and np.all(np.isfinite(est)) and m["stride"] == 2
 
 
+def test_tum_sequence_is_evaluated_by_stamps(adapt, tmp_path_factory):
+    from jaxvo.data.synth import open_synth
+
+    seq = open_synth("room_handheld", "00", frames=40, size=(CFG.model.height, CFG.model.width), seed=0,
+                     root=tmp_path_factory.mktemp("tum"), workers=1)  # 30 Hz: 1.3 s, some 1 s RPE pairs
+    m, est, out = adapt("none", seq=seq)
+    assert seq.kind == "tum" and m["eval"]["format"] == "tum" and m["align"] == "scale"
+    assert np.isfinite(m["rpe_trans_rmse"]) and np.isfinite(m["ate_rmse"]) and "t_err" not in m
+    np.testing.assert_allclose(read_tum(out / "poses_tum.txt").stamps, seq.stamps, atol=1e-6)
+
+
 def test_interrupted_run_keeps_every_pose_so_far(adapt, world, tmp_path):
     k = 8
 
