@@ -87,10 +87,12 @@ def _dot(a, b):
     "no_lstm",
     "one_scale",
     pytest.param("full", marks=pytest.mark.xfail(strict=True, reason=(
-        "OPEN BUG: with ConvLSTM and 2 scales together, reverse-over-reverse Hessian-vector "
-        "products of task_loss differ from forward-over-reverse ones and from finite differences "
-        "by ~10% (u.Hv 1.39e-4 vs 1.52e-4), so the exact meta-gradient is off by ~1-3% here. "
-        "Model outputs alone agree; the cause is not yet isolated. strict: fix it, remove this."))),
+        "OPEN BUG, XLA:CPU (jax 0.10.2): for the network with ConvLSTM and 2 scales, the jit-compiled "
+        "exact meta-gradient (and even its objective value, 0.242277 vs 0.242594) differs from finite "
+        "differences by ~1%, while evaluating the very same jaxpr op by op (jax.core.eval_jaxpr, or no "
+        "jit) agrees with them to 1e-8. The wrong value changes with the requested outputs and with "
+        "XLA flags (--xla_cpu_use_fusion_emitters=false gives 0.242922); jax.checkpoint on the inner "
+        "loss fixes the value but not the gradient. strict: when it passes, remove this."))),
 ])
 def test_exact_meta_gradient_matches_central_finite_differences(variant):
     params, _, _, _, _, value, grads = _f64_problem(variant)
