@@ -15,6 +15,7 @@ from __future__ import annotations
 import functools
 
 import jax
+import jax.numpy as jnp
 
 from jaxvo.meta.task import StreamState, task_loss
 
@@ -22,6 +23,45 @@ from jaxvo.meta.task import StreamState, task_loss
 def naive_loss(params, state: StreamState, d_i: dict, **task_kw):
     """`L(theta, D_i)` (Eq. 2): the plain self-supervised loss of the current window."""
     return task_loss(params, state, d_i, **task_kw)
+
+
+def _inner_update(params, state, d_i, alpha, task_kw):
+    """`theta' = theta - alpha grad L(theta, D_i)`, with the inner loss and its aux."""
+    (inner_loss, inner_aux), g = jax.value_and_grad(task_loss, has_aux=True)(params, state, d_i, **dict(task_kw))
+    return jax.tree.map(lambda p, gi: p - alpha * gi, params, g), (inner_loss, inner_aux)
+
+
+@functools.partial(jax.custom_vjp, nondiff_argnums=(4,))
+def _inner_update_hvp(params, state, d_i, alpha, task_kw):
+    """`_inner_update` whose derivative uses forward-over-reverse Hessian-vector products.
+
+    Mathematically the same derivative as differentiating `_inner_update` directly
+    (`d theta' / d theta = I - alpha H`, H symmetric), but a different program: on XLA:CPU
+    (jax 0.10.2) the reverse-over-reverse program of the full network is miscompiled (see
+    tests/meta/test_objective.py). Cotangents flow to `params` only: stream state, data and
+    alpha are treated as constants of the meta-gradient.
+    """
+    return _inner_update(params, state, d_i, alpha, task_kw)
+
+
+def _inner_update_fwd(params, state, d_i, alpha, task_kw):
+    return _inner_update(params, state, d_i, alpha, task_kw), (params, state, d_i, alpha)
+
+
+def _inner_update_bwd(task_kw, res, cts):
+    params, state, d_i, alpha = res
+    ct_adapted, ct_inner = cts
+    loss_fn = lambda p: task_loss(p, state, d_i, **dict(task_kw))
+    grad_fn = lambda p: jax.grad(lambda q: loss_fn(q)[0])(p)
+    hvp = jax.jvp(grad_fn, (params,), (ct_adapted,))[1]  # H u, forward over reverse
+    _, vjp = jax.vjp(loss_fn, params)  # the inner loss and aux (state, poses, ...) as outputs
+    (ct_direct,) = vjp(ct_inner)
+    ct_params = jax.tree.map(lambda u, h, c: u - alpha * h + c, ct_adapted, hvp, ct_direct)
+    zeros = lambda t: jax.tree.map(jnp.zeros_like, t)
+    return ct_params, zeros(state), zeros(d_i), jnp.zeros_like(alpha)
+
+
+_inner_update_hvp.defvjp(_inner_update_fwd, _inner_update_bwd)
 
 
 def meta_loss(params, state: StreamState, d_i: dict, d_next: dict, *, alpha, first_order: bool = False,
@@ -41,12 +81,17 @@ def meta_loss(params, state: StreamState, d_i: dict, d_next: dict, *, alpha, fir
         `(outer_loss, aux)`; aux holds `inner_loss`, `inner` and `outer` task aux (each with
         its `state`, `pose`, `depth`, ...), and `adapted` parameters theta'.
     """
-    (inner_loss, inner_aux), g = jax.value_and_grad(task_loss, has_aux=True)(params, state, d_i, **task_kw)
-    mid_state = inner_aux["state"]
     if first_order:
+        (inner_loss, inner_aux), g = jax.value_and_grad(task_loss, has_aux=True)(params, state, d_i, **task_kw)
         g = jax.lax.stop_gradient(g)
-        mid_state = jax.lax.stop_gradient(mid_state)
-    adapted = jax.tree.map(lambda p, gi: p - alpha * gi, params, g)
+        mid_state = jax.lax.stop_gradient(inner_aux["state"])
+        adapted = jax.tree.map(lambda p, gi: p - alpha * gi, params, g)
+    else:
+        # The same theta - alpha grad L(theta, D_i), differentiated through the inner gradient
+        # and the carried state with Hessian-vector products (see _inner_update_hvp).
+        kw = tuple(sorted(task_kw.items()))
+        adapted, (inner_loss, inner_aux) = _inner_update_hvp(params, state, d_i, jnp.asarray(alpha), kw)
+        mid_state = inner_aux["state"]
     outer_loss, outer_aux = task_loss(adapted, mid_state, d_next, **task_kw)
     return outer_loss, {"inner_loss": inner_loss, "inner": inner_aux, "outer": outer_aux, "adapted": adapted}
 

@@ -41,7 +41,7 @@ def _windows(dtype, b=1):
     return d_i, d_next
 
 
-# Variants of MICRO for the finite-difference check (see the xfail below).
+# Variants of MICRO for the finite-difference check.
 VARIANTS = {
     "full": MICRO,
     "no_lstm": dataclasses.replace(MICRO, model=dataclasses.replace(MICRO.model, conv_lstm=False)),
@@ -86,13 +86,11 @@ def _dot(a, b):
 @pytest.mark.parametrize("variant", [
     "no_lstm",
     "one_scale",
-    pytest.param("full", marks=pytest.mark.xfail(strict=True, reason=(
-        "OPEN BUG, XLA:CPU (jax 0.10.2): for the network with ConvLSTM and 2 scales, the jit-compiled "
-        "exact meta-gradient (and even its objective value, 0.242277 vs 0.242594) differs from finite "
-        "differences by ~1%, while evaluating the very same jaxpr op by op (jax.core.eval_jaxpr, or no "
-        "jit) agrees with them to 1e-8. The wrong value changes with the requested outputs and with "
-        "XLA flags (--xla_cpu_use_fusion_emitters=false gives 0.242922); jax.checkpoint on the inner "
-        "loss fixes the value but not the gradient. strict: when it passes, remove this."))),
+    # The full network is the case that XLA:CPU (jax 0.10.2) miscompiled when the exact
+    # meta-gradient was taken reverse-over-reverse (1 % off finite differences, while the same
+    # jaxpr run op by op was right); meta_loss now differentiates the inner update with
+    # forward-over-reverse Hessian-vector products, and this case is the regression test.
+    "full",
 ])
 def test_exact_meta_gradient_matches_central_finite_differences(variant):
     params, _, _, _, _, value, grads = _f64_problem(variant)
@@ -157,3 +155,4 @@ def test_naive_gradient_is_gradient_of_window_loss():
     assert np.isfinite(float(loss)) and float(loss) > 0
     assert aux["pose"].shape == (1, MICRO.model.window - 1, 6)
     assert all(bool(jnp.all(jnp.isfinite(x))) for x in jax.tree.leaves(g))
+
