@@ -8,52 +8,13 @@ from __future__ import annotations
 
 import numpy as np
 
-
-def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrices of unit quaternions.
-
-    Args:
-        q: `(..., 4)` quaternions `(qx, qy, qz, qw)` (normalised here).
-
-    Returns:
-        `(..., 3, 3)` float64 rotation matrices.
-    """
-    q = np.asarray(q, np.float64)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    x, y, z, w = np.moveaxis(q, -1, 0)
-    R = np.stack(
-        [
-            1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w),
-            2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w),
-            2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y),
-        ],
-        -1,
-    )
-    return R.reshape(q.shape[:-1] + (3, 3))
+from jaxvo.eval.formats import quat_to_rotation, rotation_to_quat
 
 
-def matrix_to_quat(R: np.ndarray) -> np.ndarray:
-    """Unit quaternions `(qx, qy, qz, qw)` with `qw >= 0` of `(..., 3, 3)` rotation matrices."""
-    R = np.asarray(R, np.float64)
-    m = R.reshape(-1, 3, 3)
-    out = np.empty((len(m), 4))
-    for i, r in enumerate(m):
-        tr = np.trace(r)
-        if tr > 0:
-            s = 2 * np.sqrt(tr + 1)
-            out[i] = [(r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s, s / 4]
-        else:
-            k = int(np.argmax(np.diag(r)))
-            a, b = (k + 1) % 3, (k + 2) % 3
-            s = 2 * np.sqrt(1 + r[k, k] - r[a, a] - r[b, b])
-            q = np.zeros(4)
-            q[k] = s / 4
-            q[a] = (r[a, k] + r[k, a]) / s
-            q[b] = (r[b, k] + r[k, b]) / s
-            q[3] = (r[b, a] - r[a, b]) / s
-            out[i] = q
-    out *= np.where(out[:, 3:] < 0, -1.0, 1.0)
-    return out.reshape(R.shape[:-2] + (4,))
+# The quaternion <-> rotation conversions are the evaluation package's (vectorised, NumPy-only),
+# under the names the loaders use.
+quat_to_matrix = quat_to_rotation
+matrix_to_quat = rotation_to_quat
 
 
 def slerp(q0: np.ndarray, q1: np.ndarray, w: np.ndarray) -> np.ndarray:
