@@ -186,7 +186,18 @@ def tiny() -> Config:
     )
 
 
-PRESETS = {"paper": paper, "cpu": cpu, "tiny": tiny}
+def mini() -> Config:
+    """The miniature experiments' config (`jaxvo demo`, `experiments/`): the `tiny` network with
+    a short CPU schedule: 2,000 steps at lr 1e-3 halved every 1,000, first-order meta-gradient."""
+    t = tiny()
+    return dataclasses.replace(
+        t, name="mini",
+        meta=dataclasses.replace(t.meta, first_order=True),
+        train=dataclasses.replace(t.train, steps=2000, lr=1e-3, lr_halve_every=1000, checkpoint_every=500),
+    )
+
+
+PRESETS = {"paper": paper, "cpu": cpu, "tiny": tiny, "mini": mini}
 
 
 def load_config(spec: str) -> Config:

@@ -1,0 +1,13 @@
+"""The miniature-experiment config: the `tiny` network (32x96, N = 3) with a short schedule.
+
+Used by `jaxvo demo` and `experiments/`. Differences from the paper's settings, all for a
+2-core CPU: 32x96 input instead of 128x416, N = 3 instead of 9, 3-level encoders with 4-16
+channels, 2 loss scales, batch 2, 2,000 steps at lr 1e-3 (halved every 1,000) instead of
+20,000 at 1e-4, and the first-order meta-gradient in pretraining.
+"""
+
+from jaxvo.config import mini
+
+
+def get_config():
+    return mini()

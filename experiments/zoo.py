@@ -1,0 +1,74 @@
+"""The pretrained models of the miniature experiments, and the command that trains them.
+
+Each model is the `mini` config (configs/mini.py) plus overrides, pretrained on a synthetic
+source domain (sequences 00-08, `SOURCE_FRAMES` frames each at the model's size) into
+`experiments/runs/<model>-s<seed>/` with `train.seed = seed`. Runs resume, and the ones that
+share a network compile once (one process).
+
+    python experiments/zoo.py --models meta,standard --seeds 0,1,2
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+RUNS = Path(__file__).resolve().parent / "runs"
+SOURCE_FRAMES = 200  # frames per source sequence (the preset default is 500)
+
+# name -> (source preset, config overrides). Feature alignment is a run-time switch
+# (pretraining always uses plain LN and collects F_s), so "no FA" rows reuse these models.
+MODELS: dict[str, tuple[str, tuple[str, ...]]] = {
+    "meta": ("town_sunny", ()),
+    "standard": ("town_sunny", ("train.objective=standard",)),
+    "meta_nolstm": ("town_sunny", ("model.conv_lstm=False",)),
+    "meta_virtual": ("virtual_flat", ()),
+    "meta_n5": ("town_sunny", ("model.window=5",)),
+    "meta_exact": ("town_sunny", ("meta.first_order=False",)),
+}
+
+
+def model_config(name: str, seed: int):
+    """`(cfg, source preset)` of a zoo model."""
+    from jaxvo.config import load_config, override
+
+    if name not in MODELS:
+        raise ValueError(f"model {name!r}: expected one of {', '.join(MODELS)}")
+    source, overrides = MODELS[name]
+    return override(load_config("mini"), list(overrides) + [f"train.seed={seed}"]), source
+
+
+def run_dir(name: str, seed: int) -> Path:
+    return RUNS / f"{name}-s{seed}"
+
+
+def pretrain_model(name: str, seed: int, *, progress: bool = True) -> Path:
+    """Pretrains (or resumes, or finds finished) one zoo model; returns its run directory."""
+    from jaxvo.data.synth import ensure_dataset
+    from jaxvo.data.synth.presets import SOURCE_SEQS
+    from jaxvo.train.pretrain import pretrain
+
+    cfg, source = model_config(name, seed)
+    size = (cfg.model.height, cfg.model.width)
+    root = ensure_dataset(source, seqs=SOURCE_SEQS, frames=SOURCE_FRAMES, size=size, seed=0, progress=progress)
+    out = run_dir(name, seed)
+    t0 = time.perf_counter()
+    pretrain(cfg, out, data_root=root, seqs=list(SOURCE_SEQS), progress=progress)
+    print(f"zoo: {name} seed {seed}: {out} ({time.perf_counter() - t0:.0f} s)", flush=True)
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--models", default=",".join(MODELS), help="comma-separated model names")
+    parser.add_argument("--seeds", default="0", help="comma-separated pretraining seeds")
+    parser.add_argument("--no-progress", action="store_true")
+    args = parser.parse_args()
+    for seed in (int(s) for s in args.seeds.split(",")):
+        for name in args.models.split(","):
+            pretrain_model(name.strip(), seed, progress=not args.no_progress)
+
+
+if __name__ == "__main__":
+    main()
