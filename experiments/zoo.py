@@ -6,6 +6,7 @@ source domain (sequences 00-08, `SOURCE_FRAMES` frames each at the model's size)
 share a network compile once (one process).
 
     python experiments/zoo.py --models meta,standard --seeds 0,1,2
+    python experiments/zoo.py --models meta --seeds 0 --export jaxvo/pretrained/mini-meta-town_sunny.npz
 """
 
 from __future__ import annotations
@@ -59,12 +60,25 @@ def pretrain_model(name: str, seed: int, *, progress: bool = True) -> Path:
     return out
 
 
+def export_model(name: str, seed: int, dest) -> Path:
+    """Writes a finished zoo model as one `.npz` (what `jaxvo demo` ships; see jaxvo/train/export.py)."""
+    from jaxvo.train import checkpoint, export
+
+    run = run_dir(name, seed)
+    return export.save(dest, checkpoint.load_pretrained(run), checkpoint.read_record(run))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--models", default=",".join(MODELS), help="comma-separated model names")
     parser.add_argument("--seeds", default="0", help="comma-separated pretraining seeds")
+    parser.add_argument("--export", default=None, metavar="FILE.npz",
+                        help="export the (single) model and seed given to FILE.npz instead of training")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args()
+    if args.export:
+        print(export_model(args.models, int(args.seeds), args.export))
+        return
     for seed in (int(s) for s in args.seeds.split(",")):
         for name in args.models.split(","):
             pretrain_model(name.strip(), seed, progress=not args.no_progress)

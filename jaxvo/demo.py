@@ -1,106 +1,114 @@
-"""`jaxvo demo`: the whole pipeline on a synthetic unseen-domain sequence, in minutes on a CPU.
+"""`jaxvo demo`: the paper's main claim in miniature, on a CPU, in minutes.
 
-Until meta-pretraining and online adaptation land (`jaxvo pretrain` / `jaxvo adapt`), the demo
-shows each part that exists, on real data formats:
-
-1. renders (once, cached) a `town_fog` sequence in KITTI layout;
-2. checks view synthesis (Eq. 1) with the sequence's exact depth and poses;
-3. runs the VO network of the chosen config over the stream (frozen and untrained: the number
-   is a floor, not a result) and times exact and first-order meta-gradient steps (Eq. 3);
-4. writes the trajectory in KITTI and TUM formats, evaluates it against ground truth with a
-   named alignment, and plots it.
+1. obtains a pretrained model: the one shipped with jaxvo (`jaxvo/pretrained/`, made by
+   `jaxvo pretrain` with the `mini` config on the synthetic source domain `town_sunny`; see
+   `jaxvo/pretrained/README.md` for its command and config), a checkpoint given with `--ckpt`,
+   or, with `--pretrain`, one pretrained here from scratch;
+2. renders unseen target-domain sequences (default `town_fog` 09 and 10: new streets, fog,
+   overcast light, more noise), cached after the first run;
+3. runs online adaptation with `none` (frozen), `naive` (Eq. 2) and `meta` (Eq. 3) on each,
+   writing the trajectories in KITTI and TUM formats as they are estimated;
+4. prints the table of t_err / r_err per mode (KITTI protocol, named alignment) and writes it as
+   JSON and Markdown, with a trajectory plot of the three modes against ground truth.
 """
 
 from __future__ import annotations
 
-import functools
-import json
 import time
+from importlib import resources
 from pathlib import Path
 
-import numpy as np
+SHIPPED = "mini-meta-town_sunny.npz"  # jaxvo/pretrained/<SHIPPED>
+MODES = ("none", "naive", "meta")
 
 
-def run_demo(out: Path, *, config_name: str = "cpu", frames: int = 120, seed: int = 0) -> dict:
-    import jax
-    import jax.numpy as jnp
-    from tqdm import tqdm
+def shipped_model() -> Path:
+    """Path of the pretrained model shipped in the package."""
+    return Path(str(resources.files("jaxvo") / "pretrained" / SHIPPED))
 
-    from jaxvo import config
-    from jaxvo.data import open_sequence, stream_windows
+
+def _pretrain_here(out: Path, progress: bool) -> Path:
+    """Pretrains the `mini` config on town_sunny 00-08 (200 frames each) into `out/pretrain`."""
+    from jaxvo.config import load_config
     from jaxvo.data.synth import ensure_dataset
-    from jaxvo.eval import TrajectoryWriter, chain_relative, evaluate, summary_line
-    from jaxvo.eval.plots import plot_evaluation
-    from jaxvo.geometry import inverse_warp, pose_vec_to_matrix
-    from jaxvo.meta import initial_state, meta_value_and_grad, task_loss
-    from jaxvo.nets import model
+    from jaxvo.data.synth.presets import SOURCE_SEQS
+    from jaxvo.train.pretrain import pretrain
 
-    cfg = config.load_config(config_name)
-    m = cfg.model
-    out.mkdir(parents=True, exist_ok=True)
-    report: dict = {"config": cfg.name, "size": [m.height, m.width], "window": m.window}
+    cfg = load_config("mini")
+    root = ensure_dataset("town_sunny", seqs=SOURCE_SEQS, frames=200, size=(cfg.model.height, cfg.model.width),
+                          seed=0, progress=progress)
+    run = out / "pretrain"
+    pretrain(cfg, run, data_root=root, seqs=list(SOURCE_SEQS), progress=progress)
+    return run
 
-    print(f"[1/4] synthetic target sequence: town_fog 09, {frames} frames at {m.height}x{m.width}")
-    root = ensure_dataset("town_fog", seqs=["09"], frames=frames, size=(m.height, m.width), seed=seed,
-                          progress=True)
-    seq = open_sequence("09", data_root=root)
 
-    print("[2/4] view synthesis with exact depth and pose (Eq. 1)")
-    errs, errs_id = [], []
-    for t in range(0, seq.num_frames - 1, max(1, seq.num_frames // 8)):
-        src, tgt = (jnp.asarray(seq.load_image(i), jnp.float32)[None] / 255 for i in (t, t + 1))
-        depth = jnp.asarray(seq.load_depth(t + 1))[None, ..., None]
-        K = jnp.asarray(seq.K, jnp.float32)[None]
-        T = jnp.asarray(np.linalg.inv(seq.gt_poses[t]) @ seq.gt_poses[t + 1], jnp.float32)[None]
-        for pose, acc in ((T, errs), (jnp.eye(4)[None], errs_id)):
-            warped, valid = inverse_warp(src, depth, pose, K)
-            ok = np.asarray((valid[..., 0] > 0) & (depth[..., 0] > 0))
-            acc.append(float(np.median(np.abs(np.asarray(warped - tgt)).mean(-1)[ok])))
-    report["warp_median_abs_err"] = {"exact_pose": float(np.mean(errs)), "identity_pose": float(np.mean(errs_id))}
-    print(f"      median |I_hat - I|: {np.mean(errs):.4f} with the true pose, {np.mean(errs_id):.4f} without motion")
+def run_demo(out: Path, *, ckpt: str | Path | None = None, pretrain: bool = False, target: str = "town_fog",
+             seqs: tuple[str, ...] = ("09", "10"), frames: int = 300, meta_grad: str | None = None,
+             progress: bool = True) -> dict:
+    """Runs the demo into `out`; returns `{'summary', 'records', 'table', 'plot'}`.
 
-    print(f"[3/4] VO network ({cfg.name} config, untrained, frozen) over the stream")
-    graphdef, params, stats = model.init(jax.random.PRNGKey(seed), m)
-    report["params"] = {k: model.num_params(params, k) for k in params}
-    state = initial_state(stats, cfg, 1)
-    kw = dict(graphdef=graphdef, cfg=cfg, beta=cfg.meta.beta, carry_index=0)
-    forward = jax.jit(lambda p, s, d: task_loss(p, s, d, **kw))
-    windows = [{k: jnp.asarray(v)[None] for k, v in w.items() if k in ("images", "K")}
-               for w in stream_windows(seq, m.window, size=(m.height, m.width))]
-    rel, losses = [], []
+    Args:
+        out: output directory.
+        ckpt: a run directory or `.npz` model (default: the shipped model).
+        pretrain: pretrain a model here instead (about 5 minutes on 2 cores).
+        target: synthetic target preset (KITTI layout).
+        seqs: its sequence ids (unseen in pretraining: 00-08 are the source ids).
+        frames: frames per target sequence.
+        meta_grad: 'exact' or 'first-order' for `meta` (default: the model's config).
+        progress: progress bars.
+    """
+    from jaxvo import compare
+    from jaxvo.train.checkpoint import load_pretrained
+
     t0 = time.perf_counter()
-    for i, w in enumerate(tqdm(windows, unit="win", desc="      frozen")):
-        loss, aux = forward(params, state, w)
-        state = aux["state"]
-        poses = np.asarray(pose_vec_to_matrix(aux["pose"][0]), np.float64)
-        rel.extend(poses if i == 0 else poses[-1:])  # first window: all its pairs; then the newest
-        losses.append(float(loss))
-    report["frozen_fps"] = len(windows) / (time.perf_counter() - t0)
-    for first_order in (True, False):
-        step = jax.jit(functools.partial(meta_value_and_grad, alpha=cfg.meta.inner_lr, first_order=first_order, **kw))
-        s0 = initial_state(stats, cfg, 1)
-        t0 = time.perf_counter()
-        jax.block_until_ready(step(params, s0, windows[0], windows[1]))
-        compile_s = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        jax.block_until_ready(step(params, s0, windows[0], windows[1]))
-        name = "meta_first_order" if first_order else "meta_exact"
-        report[name] = {"compile_s": round(compile_s, 2), "step_s": round(time.perf_counter() - t0, 4)}
-        print(f"      {name}: {report[name]['step_s']:.3f} s per step (compile {compile_s:.1f} s)")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    if pretrain:
+        print("[1/4] pretraining the mini model on town_sunny 00-08 (meta-objective, first-order)")
+        ckpt = _pretrain_here(out, progress)
+    else:
+        ckpt = Path(ckpt) if ckpt is not None else shipped_model()
+        print(f"[1/4] pretrained model: {ckpt}")
+    pre = load_pretrained(ckpt)
+    m = pre.cfg.model
+    print(f"      config {pre.cfg.name}: {m.height}x{m.width}, N = {m.window}, step {pre.step}, "
+          f"pretrained {pre.cfg.train.objective}{' (first-order)' if pre.cfg.meta.first_order else ''}")
 
-    print("[4/4] trajectory files, evaluation and plot")
-    est = chain_relative(np.stack(rel))
-    with TrajectoryWriter(out / "poses_kitti.txt", out / "poses_tum.txt") as writer:
-        for pose, stamp in zip(est, seq.stamps):
-            writer.write(pose, stamp)
-    gt = seq.gt_poses[: len(est)]
-    path_len = float(np.sum(np.linalg.norm(np.diff(gt[:, :3, 3], axis=0), axis=1)))
-    lengths = tuple(float(x) for x in np.round([path_len / 4, path_len / 2], 1))
-    result = evaluate(gt, est, fmt="kitti", align="scale", lengths=lengths)
-    report["eval_untrained"] = {k: result[k] for k in ("t_err", "r_err", "align", "scale", "protocol") if k in result}
-    plot_evaluation(out / "trajectory.png", gt, {"untrained, frozen": est}, results=result,
-                    title="jaxvo demo: " + summary_line(result))
-    (out / "metrics.json").write_text(json.dumps(report, indent=2, default=float))
-    print(f"      {summary_line(result)}  (untrained network: pretraining lands with `jaxvo pretrain`)")
-    print(f"      wrote {out}/poses_kitti.txt, poses_tum.txt, trajectory.png, metrics.json")
-    return report
+    size = (m.height, m.width)
+    targets = [compare.Target(target, s, frames, size) for s in seqs]
+    print(f"[2/4] unseen target sequences: {', '.join(t.name for t in targets)}, {frames} frames at {m.height}x{m.width}")
+    for t in targets:
+        t.open(progress=progress)
+
+    first_order = None if meta_grad is None else meta_grad == "first-order"
+    fo = pre.cfg.meta.first_order if first_order is None else first_order
+    labels = {"none": "frozen (none)", "naive": "naive online (Eq. 2)",
+              "meta": f"meta online (Eq. 3, {'first-order' if fo else 'exact'})"}
+    rows = [compare.Row(labels[mode], lambda seed: ckpt, mode, first_order=first_order if mode == "meta" else None,
+                        columns=(("online", mode),)) for mode in MODES]
+    print(f"[3/4] online adaptation: {', '.join(MODES)} (each step compiles once, then runs per frame)")
+    records = compare.run_rows(rows, targets, [0], out / "runs", progress=progress)
+
+    print("[4/4] results")
+    summary = compare.summarise(rows, records)
+    table = compare.markdown(summary)
+    wall = time.perf_counter() - t0
+    jpath, mpath = compare.write_tables(
+        out, "demo", f"jaxvo demo: {target} {', '.join(seqs)} (unseen), model {Path(ckpt).name}", summary, records,
+        configs={"model": compare_config(pre.cfg)}, seeds=[0], wall_s=wall,
+        notes="One pretrained model (seed 0); see experiments/ for the tables over several seeds.")
+    plot = compare.plot_rows(out / "trajectories.png", rows, records, targets[0], 0,
+                             title=f"jaxvo demo: {targets[0].name}, unseen (scale-aligned)")
+    print(table)
+    align = next((r["align"] for r in records if r.get("align")), "scale")
+    print(f"t_err in %, r_err in deg/100 m, trajectories aligned by '{align}' (monocular scale); "
+          f"protocol: {records[0].get('protocol')}")
+    print(f"wrote {mpath}, {jpath}, {plot} and the trajectories under {out / 'runs'} ({wall / 60:.1f} min)")
+    return {"summary": summary, "records": records, "table": mpath, "plot": plot}
+
+
+def compare_config(cfg) -> dict:
+    """The config record of a model (for the results' provenance)."""
+    from jaxvo.config import to_dict
+
+    return {"name": cfg.name, **to_dict(cfg)}

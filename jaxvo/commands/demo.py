@@ -6,18 +6,35 @@ from pathlib import Path
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("demo", help="run the pipeline on a synthetic unseen-domain sequence")
+    p = subparsers.add_parser(
+        "demo", help="frozen vs naive vs meta online adaptation on an unseen synthetic domain",
+        description="Run the shipped pretrained model (or --ckpt, or one pretrained here with "
+        "--pretrain) on unseen target-domain sequences with online adaptation none, naive and "
+        "meta; print and write the t_err / r_err table and a trajectory plot.")
     p.add_argument("--out", type=Path, default=Path("out/demo"), help="output directory (default out/demo)")
-    p.add_argument("--config", default="cpu", help="model config: paper, cpu, tiny or a configs/*.py file")
-    p.add_argument("--frames", type=int, default=120, help="frames of the target sequence (default 120)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--ckpt", default=None, metavar="RUN_DIR|FILE.npz", help="pretrained model (default: the shipped one)")
+    p.add_argument("--pretrain", action="store_true", help="pretrain the mini model here first (about 5 min)")
+    p.add_argument("--target", default="town_fog", help="synthetic target preset, KITTI layout (default town_fog)")
+    p.add_argument("--seqs", default="09,10", help="target sequence ids (default 09,10; 00-08 are the source's)")
+    p.add_argument("--frames", type=int, default=300, help="frames per target sequence (default 300)")
+    p.add_argument("--meta-grad", choices=("exact", "first-order"), default=None,
+                   help="meta-gradient of the meta mode (default: the model's config)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     from jaxvo.demo import run_demo
 
-    if args.frames < 10:
-        raise ValueError(f"--frames {args.frames}: the demo needs at least 10 frames")
-    run_demo(args.out, config_name=args.config, frames=args.frames, seed=args.seed)
+    if args.frames < 20:
+        raise ValueError(f"--frames {args.frames}: the demo needs at least 20 frames")
+    if args.ckpt is not None and args.pretrain:
+        raise ValueError("--ckpt and --pretrain: give one or the other")
+    from jaxvo.data.synth import presets
+
+    if presets.get(args.target).layout != "kitti":
+        raise ValueError(f"--target {args.target}: the demo evaluates KITTI-layout presets (e.g. town_fog, town_dusk, town_photo)")
+    seqs = tuple(s.strip() for s in args.seqs.split(",") if s.strip())
+    run_demo(args.out, ckpt=args.ckpt, pretrain=args.pretrain, target=args.target, seqs=seqs, frames=args.frames,
+             meta_grad=args.meta_grad, progress=not args.no_progress)
     return 0

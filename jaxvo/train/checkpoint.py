@@ -157,7 +157,8 @@ def load_pretrained(run_dir, *, step: int | None = None, sharding=None) -> Pretr
     """Loads the latest (or the given) checkpoint of a pretraining run.
 
     Args:
-        run_dir: a run directory written by `jaxvo pretrain`.
+        run_dir: a run directory written by `jaxvo pretrain`, or a `.npz` model file written by
+            `jaxvo.train.export.save` (then `step` is ignored).
         step: checkpoint step; None for the latest.
         sharding: sharding of the restored arrays (default: the first device).
 
@@ -166,6 +167,10 @@ def load_pretrained(run_dir, *, step: int | None = None, sharding=None) -> Pretr
         ValueError: the run's config cannot be read by this jaxvo or does not match its checkpoint.
     """
     run_dir = Path(run_dir)
+    if run_dir.suffix == ".npz":
+        from jaxvo.train import export
+
+        return export.load(run_dir)[0]
     if not run_dir.is_dir():
         raise FileNotFoundError(f"{run_dir}: no such run directory")
     mngr = manager(run_dir, max_to_keep=None, create=False)

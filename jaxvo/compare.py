@@ -1,0 +1,263 @@
+"""Side-by-side online adaptation: models x modes x sequences x seeds, tabulated.
+
+The harness of `jaxvo demo` and the scripts in `experiments/`. A `Row` names a pretrained model
+(one checkpoint per seed), an online mode (`none`, `naive`, `meta`, exact or first-order) and
+run-time overrides (e.g. `meta.feature_align=False`); `run_rows` adapts each row on each target
+sequence with `jaxvo.meta.online.adapt_sequence` (poses written as they are estimated, the
+benchmark protocol of the sequence applied), compiling each distinct step once per process;
+`summarise` reduces the runs to mean, spread and count over seeds; `write_tables` writes the
+table as JSON and Markdown with the command, configs, seeds, machine and versions.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+
+@dataclasses.dataclass(frozen=True)
+class Row:
+    """One row of an adaptation table.
+
+    Attributes:
+        label: the row's name in the table.
+        ckpt: `seed -> checkpoint` (a run directory or an exported `.npz`).
+        online: 'none', 'naive' or 'meta'.
+        first_order: meta only: first-order meta-gradient (None: the checkpoint's config).
+        overrides: run-time `meta.*` / `adapt.*` overrides, e.g. `("meta.feature_align=False",)`.
+        columns: extra descriptive columns for the table (e.g. {"pretrain": "meta", "LSTM": "yes"}).
+    """
+
+    label: str
+    ckpt: Callable[[int], str | Path]
+    online: str
+    first_order: bool | None = None
+    overrides: tuple[str, ...] = ()
+    columns: tuple[tuple[str, str], ...] = ()
+
+
+@dataclasses.dataclass(frozen=True)
+class Target:
+    """A target sequence: a synthetic preset's sequence rendered at `size` with `frames` frames."""
+
+    preset: str
+    seq: str
+    frames: int
+    size: tuple[int, int]
+
+    @property
+    def name(self) -> str:
+        return f"{self.preset}/{self.seq}"
+
+    def open(self, progress: bool = False):
+        from jaxvo.data.synth import open_synth
+
+        return open_synth(self.preset, self.seq, frames=self.frames, size=self.size, seed=0, progress=progress)
+
+
+def headline_keys(kind: str) -> tuple[str, ...]:
+    """The metrics a table reports for a sequence kind: KITTI t_err/r_err, TUM RPE (m/s)."""
+    return ("rpe_trans_rmse", "ate_rmse") if kind == "tum" else ("t_err", "r_err")
+
+
+class _Steps:
+    """Compiled online steps, one per (network, config, mode), shared by all rows of a process."""
+
+    def __init__(self):
+        self._steps = {}
+
+    def get(self, graphdef, cfg, online: str, first_order: bool):
+        from jaxvo.meta.online import make_step
+
+        key = (graphdef, cfg, online, bool(first_order) if online == "meta" else False)
+        if key not in self._steps:
+            self._steps[key] = make_step(graphdef, cfg, online=online, first_order=key[3])
+        return self._steps[key]
+
+
+def run_rows(rows: Sequence[Row], targets: Sequence[Target], seeds: Sequence[int], out_dir, *,
+             progress: bool = True, log: Callable[[str], None] = print) -> list[dict]:
+    """Adapts every row on every target for every seed; returns one record per run.
+
+    Each run writes `out_dir/<row>/s<seed>/<preset>_<seq>/` (poses_kitti.txt, poses_tum.txt,
+    metrics.json). A run whose metrics.json already exists is read back instead of rerun, so an
+    interrupted table resumes where it stopped.
+
+    Returns:
+        records `{label, seed, target, kind, online, meta_grad, fps, step_ms, compile_s, <headline
+        metrics>, align, protocol, dir}`.
+    """
+    from jaxvo.config import override
+    from jaxvo.meta.online import adapt_sequence
+    from jaxvo.train.checkpoint import load_pretrained
+
+    out_dir = Path(out_dir)
+    steps = _Steps()
+    seqs = {t: t.open(progress=progress) for t in targets}
+    records = []
+    total = len(rows) * len(targets) * len(seeds)
+    for seed in seeds:
+        for row in rows:
+            pre = None
+            for target in targets:
+                run_dir = out_dir / _slug(row.label) / f"s{seed}" / f"{target.preset}_{target.seq}"
+                done = run_dir / "metrics.json"
+                if done.is_file():
+                    m = json.loads(done.read_text())
+                else:
+                    if pre is None:
+                        pre = load_pretrained(row.ckpt(seed))
+                        cfg = override(pre.cfg, list(row.overrides))
+                        first_order = cfg.meta.first_order if row.first_order is None else row.first_order
+                    log(f"[{len(records) + 1}/{total}] {row.label}, seed {seed}, {target.name}")
+                    step = steps.get(pre.graphdef, cfg, row.online, first_order)
+                    m = adapt_sequence(seqs[target], cfg, pre.graphdef, pre.params, pre.source_stats,
+                                       online=row.online, first_order=first_order, out_dir=run_dir,
+                                       step=step, progress=progress,
+                                       info={"ckpt": str(row.ckpt(seed)), "ckpt_step": pre.step,
+                                             "overrides": list(row.overrides)})
+                rec = {"label": row.label, "seed": seed, "target": target.name, "kind": m["kind"],
+                       "online": m["online"], "meta_grad": m["meta_grad"], "fps": m["fps"],
+                       "step_ms": m["step_ms"], "compile_s": m["compile_s"], "align": m.get("align"),
+                       "protocol": m.get("protocol"), "dir": str(run_dir),
+                       **{k: m[k] for k in headline_keys(m["kind"]) if k in m}}
+                records.append(rec)
+                log("      " + _brief(rec))
+    return records
+
+
+def _brief(rec: dict) -> str:
+    keys = headline_keys(rec["kind"])
+    vals = ", ".join(f"{k} {rec[k]:.3f}" for k in keys if rec.get(k) is not None)
+    return f"{vals}, {rec['fps']:.1f} fps"
+
+
+def _slug(label: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in label).strip("_")
+
+
+def mean_spread(values) -> dict:
+    """`{mean, std, min, max, n}` of finite values (std with ddof=1 when n > 1, else 0)."""
+    x = np.asarray([v for v in values if v is not None and np.isfinite(v)], np.float64)
+    if x.size == 0:
+        return {"mean": None, "std": None, "min": None, "max": None, "n": 0}
+    return {"mean": float(x.mean()), "std": float(x.std(ddof=1)) if x.size > 1 else 0.0,
+            "min": float(x.min()), "max": float(x.max()), "n": int(x.size)}
+
+
+def summarise(rows: Sequence[Row], records: Sequence[dict]) -> list[dict]:
+    """Per row: each target's headline metrics and fps reduced over seeds (`mean_spread`)."""
+    out = []
+    for row in rows:
+        mine = [r for r in records if r["label"] == row.label]
+        cells = {}
+        for target in dict.fromkeys(r["target"] for r in mine):
+            rs = [r for r in mine if r["target"] == target]
+            cells[target] = {k: mean_spread(r.get(k) for r in rs) for k in headline_keys(rs[0]["kind"]) + ("fps",)}
+            cells[target]["seeds"] = sorted(r["seed"] for r in rs)
+        out.append({"label": row.label, "online": row.online, "columns": dict(row.columns),
+                    "first_order": row.first_order, "overrides": list(row.overrides), "targets": cells})
+    return out
+
+
+def _cell(s: dict, digits: int) -> str:
+    if s["mean"] is None:
+        return "n/a"
+    return f"{s['mean']:.{digits}f} ± {s['std']:.{digits}f}" if s["n"] > 1 else f"{s['mean']:.{digits}f}"
+
+
+_UNITS = {"t_err": ("t_err %", 2), "r_err": ("r_err °/100m", 2), "rpe_trans_rmse": ("RPE m/s", 4),
+          "ate_rmse": ("ATE m", 3), "fps": ("fps", 1)}
+
+
+def markdown(summary: Sequence[dict]) -> str:
+    """The summary as a Markdown table: descriptive columns, then metric columns per target."""
+    if not summary:
+        return ""
+    desc = list(summary[0]["columns"])
+    targets = list(summary[0]["targets"])
+    metric_cols = [(t, k) for t in targets for k in summary[0]["targets"][t] if k not in ("fps", "seeds")]
+    head = ["row", *desc] + [f"{t} {_UNITS[k][0]}" for t, k in metric_cols] + ["fps"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for s in summary:
+        cells = [s["label"], *(s["columns"].get(c, "") for c in desc)]
+        cells += [_cell(s["targets"][t][k], _UNITS[k][1]) for t, k in metric_cols]
+        fps = mean_spread([s["targets"][t]["fps"]["mean"] for t in targets])
+        cells.append(_cell({**fps, "n": 1}, 1))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def environment() -> dict:
+    """Machine and versions for the record."""
+    import jax
+
+    import jaxvo
+
+    return {"machine": platform.machine(), "processor": platform.processor(), "python": platform.python_version(),
+            "platform": platform.platform(), "device": str(jax.devices()[0].device_kind),
+            "jax": jax.__version__, "jaxvo": jaxvo.__version__, "numpy": np.__version__}
+
+
+def write_tables(out_dir, name: str, title: str, summary: Sequence[dict], records: Sequence[dict], *,
+                 configs: dict, seeds: Sequence[int], notes: str = "", wall_s: float | None = None) -> tuple[Path, Path]:
+    """Writes `out_dir/<name>.json` (everything) and `out_dir/<name>.md` (the table + provenance)."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    env = environment()
+    command = " ".join(["python" if a.endswith("python") else a for a in [Path(sys.executable).name, *sys.argv]])
+    doc = {"name": name, "title": title, "command": command, "seeds": list(seeds), "configs": configs,
+           "environment": env, "wall_s": wall_s, "summary": list(summary), "runs": list(records),
+           "notes": notes, "written": time.strftime("%Y-%m-%d %H:%M:%S")}
+    jpath, mpath = out_dir / f"{name}.json", out_dir / f"{name}.md"
+    jpath.write_text(json.dumps(doc, indent=1, default=float) + "\n")
+    protocols = sorted({r["protocol"] for r in records if r.get("protocol")})
+    aligns = sorted({r["align"] for r in records if r.get("align")})
+    md = [f"## {title}", "", markdown(summary), "",
+          f"Mean ± standard deviation over seeds {', '.join(map(str, seeds))} (pretraining seeds)"
+          f"; alignment: {', '.join(aligns)}; protocol: {'; '.join(protocols)}.",
+          "fps: frames per second of adaptation (forward, loss, backward, update), compile excluded, "
+          f"mean over targets. Machine: {env['processor'] or env['machine']}, {env['device']}, jax {env['jax']}."
+          + (f" Wall time {wall_s / 60:.1f} min." if wall_s else ""),
+          "", f"Command: `{command}`"]
+    if notes:
+        md += ["", notes]
+    mpath.write_text("\n".join(md) + "\n")
+    return jpath, mpath
+
+
+def plot_rows(path, rows: Sequence[Row], records: Sequence[dict], target: Target, seed: int, *, title: str) -> Path:
+    """One trajectory plot of all rows on one target for one seed (aligned as evaluated)."""
+    from jaxvo.eval import read_trajectory
+    from jaxvo.eval.plots import plot_evaluation
+    from jaxvo.eval.report import align_estimate, evaluate
+
+    seq = target.open()
+    gt = np.asarray(seq.gt_poses, np.float64)
+    fmt = "tum" if seq.kind == "tum" else "kitti"
+    ests, results = {}, {}
+    for row in rows:
+        rec = next((r for r in records if r["label"] == row.label and r["seed"] == seed and r["target"] == target.name), None)
+        if rec is None:
+            continue
+        if fmt == "tum":
+            from jaxvo.eval import Trajectory
+
+            est = read_trajectory(Path(rec["dir"]) / "poses_tum.txt", "tum")
+            g = Trajectory(gt, np.asarray(seq.stamps, np.float64))
+            ests[row.label] = align_estimate(g, est, fmt="tum", align=rec["align"])[0]
+        else:
+            est = read_trajectory(Path(rec["dir"]) / "poses_kitti.txt", "kitti").poses
+            ests[row.label] = align_estimate(gt, est, fmt="kitti", align=rec["align"])[0]
+            m = json.loads((Path(rec["dir"]) / "metrics.json").read_text())
+            results[row.label] = m.get("eval") or evaluate(gt, est, fmt="kitti", align=rec["align"])
+    if fmt == "tum":  # TUM estimates have their own stamps; draw against gt positions only
+        return Path(plot_evaluation(path, gt, ests, title=title))
+    return Path(plot_evaluation(path, gt, ests, results=results, title=title))

@@ -1,0 +1,42 @@
+"""`jaxvo demo` end to end with the shipped model, on a short unseen sequence (about 2 minutes:
+three online steps compile)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from jaxvo import cli
+from jaxvo.demo import shipped_model
+from jaxvo.train.checkpoint import load_pretrained
+
+
+def test_shipped_model_is_the_mini_config():
+    pre = load_pretrained(shipped_model())
+    assert pre.cfg.name == "mini" and pre.step == pre.cfg.train.steps == 2000
+    assert (pre.cfg.model.height, pre.cfg.model.width, pre.cfg.model.window) == (32, 96, 3)
+
+
+def test_demo_runs_the_three_modes(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("JAXVO_CACHE", str(tmp_path / "cache"))
+    out = tmp_path / "demo"
+    assert cli.main(["demo", "--out", str(out), "--frames", "24", "--seqs", "09", "--no-progress"]) == 0
+    text = capsys.readouterr().out
+    assert "frozen (none)" in text and "naive online" in text and "meta online" in text
+    doc = json.loads((out / "demo.json").read_text())
+    assert [s["online"] for s in doc["summary"]] == ["none", "naive", "meta"]
+    for s in doc["summary"]:
+        cell = s["targets"]["town_fog/09"]
+        assert np.isfinite(cell["t_err"]["mean"]) and np.isfinite(cell["r_err"]["mean"]) and cell["fps"]["mean"] > 0
+    for r in doc["runs"]:
+        assert r["align"] == "scale"
+        lines = (out / "runs" / r["dir"].split("/runs/")[1] / "poses_kitti.txt").read_text().splitlines()
+        assert len(lines) == 24 and all(len(line.split()) == 12 for line in lines)
+    assert (out / "trajectories.png").stat().st_size > 10_000
+    assert "| frozen (none) | none |" in (out / "demo.md").read_text()
+
+
+def test_demo_rejects_conflicting_flags(capsys):
+    assert cli.main(["demo", "--pretrain", "--ckpt", "x.npz"]) == 2
+    assert "--ckpt and --pretrain" in capsys.readouterr().err
+    assert cli.main(["demo", "--target", "room_handheld"]) == 2
