@@ -4,67 +4,100 @@ Every script pretrains the zoo models it needs (resuming or skipping finished on
 adapts its rows on its targets for each seed with `jaxvo.compare`, and writes
 `experiments/results/<name>.json`, `<name>.md` and `<name>.png`. Adaptation runs already on disk
 (`experiments/out/<name>/...`) are read back, so an interrupted script resumes.
+
+`--config mini` (default) is the 2-core-CPU miniature; `--config paper` runs the same tables
+at the paper's settings (128x416, N = 9, full networks, 20,000 steps: a GPU job), writing to
+`results/paper/` and `out/paper/`.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 from pathlib import Path
 
 import zoo
 
 from jaxvo import compare
+from jaxvo.cli import enable_compilation_cache
+
+enable_compilation_cache()  # reruns and scripts sharing a network skip recompiling
 
 HERE = Path(__file__).resolve().parent
-RESULTS = HERE / "results"
-OUT = HERE / "out"
-FRAMES = 240  # frames per target sequence (24 s at 10 Hz, about 190 m of driving)
-SIZE = (32, 96)  # the mini config's input size; targets are rendered at it
+FRAMES = {"mini": 240, "paper": 1000}  # frames per KITTI-layout target (mini: 24 s at 10 Hz, ~190 m)
 
 
-def ckpt(model: str):
-    """`seed -> run directory` of a zoo model."""
-    return lambda seed: zoo.run_dir(model, seed)
+@dataclasses.dataclass(frozen=True)
+class Setup:
+    """What the command line chose: base config, seeds, progress."""
+
+    config: str
+    seeds: tuple[int, ...]
+    progress: bool
+
+    @property
+    def size(self) -> tuple[int, int]:
+        m = zoo.model_config("meta", 0, self.config)[0].model
+        return (m.height, m.width)
+
+    @property
+    def frames(self) -> int:
+        return FRAMES.get(self.config, FRAMES["mini"])
+
+    @property
+    def results(self) -> Path:
+        return HERE / "results" if self.config == "mini" else HERE / "results" / Path(self.config).stem
+
+    @property
+    def out(self) -> Path:
+        return HERE / "out" if self.config == "mini" else HERE / "out" / Path(self.config).stem
+
+    def ckpt(self, model: str):
+        """`seed -> run directory` of a zoo model."""
+        return lambda seed: zoo.run_dir(model, seed, self.config)
+
+    def kitti_targets(self, preset: str, seqs=("09", "10")) -> list[compare.Target]:
+        return [compare.Target(preset, s, self.frames, self.size) for s in seqs]
 
 
-def kitti_targets(preset: str, seqs=("09", "10"), frames: int = FRAMES) -> list[compare.Target]:
-    return [compare.Target(preset, s, frames, SIZE) for s in seqs]
-
-
-def parser(doc: str, seeds: str = "0,1,2") -> argparse.ArgumentParser:
+def setup(doc: str, seeds: str = "0,1,2") -> Setup:
+    """Parses `--seeds`, `--config`, `--no-progress`."""
     p = argparse.ArgumentParser(description=doc.splitlines()[0])
     p.add_argument("--seeds", default=seeds, help=f"pretraining seeds (default {seeds})")
+    p.add_argument("--config", default="mini", help="base config: mini (default, CPU), paper (GPU), cpu, or a file")
     p.add_argument("--no-progress", action="store_true")
-    return p
+    a = p.parse_args()
+    return Setup(a.config, tuple(int(s) for s in a.seeds.split(",")), not a.no_progress)
 
 
-def run(name: str, title: str, rows: list[compare.Row], targets: list[compare.Target], models: list[str],
-        seeds: list[int], *, progress: bool, notes: str = "") -> list[dict]:
-    """Pretrains `models` for `seeds`, runs the table, writes results; returns the summary."""
+def run(s: Setup, name: str, title: str, rows: list[compare.Row], targets: list[compare.Target],
+        models: list[str], *, notes: str = "") -> list[dict]:
+    """Pretrains `models` for the seeds, runs the table, writes results; returns the summary."""
     t0 = time.perf_counter()
-    for seed in seeds:
+    for seed in s.seeds:
         for model in models:
-            zoo.pretrain_model(model, seed, progress=progress)
-    records = compare.run_rows(rows, targets, seeds, OUT / name, progress=progress)
+            zoo.pretrain_model(model, seed, base=s.config, progress=s.progress)
+    records = compare.run_rows(rows, targets, s.seeds, s.out / name, progress=s.progress)
     summary = compare.summarise(rows, records)
-    configs = {m: compare_cfg(m) for m in models}
+    configs = {m: model_record(m, s.config) for m in models}
+    frames = zoo.source_frames(s.config) or "the preset's"
     notes = (notes + "\n\n" if notes else "") + (
-        f"Models: the `mini` config (configs/mini.py: 32x96, N = 3, tiny networks, 2,000 steps) "
-        f"pretrained by experiments/zoo.py on {zoo.SOURCE_FRAMES}-frame synthetic source sequences "
-        f"00-08; targets: {', '.join(t.name for t in targets)}, {targets[0].frames} frames each.")
-    compare.write_tables(RESULTS, name, title, summary, records, configs=configs, seeds=seeds, notes=notes,
+        f"Models: the `{s.config}` config pretrained by experiments/zoo.py on {frames}-frame synthetic "
+        f"source sequences 00-08; targets: {', '.join(t.name for t in targets)}, {targets[0].frames} "
+        "frames each, unseen in pretraining.")
+    compare.write_tables(s.results, name, title, summary, records, configs=configs, seeds=s.seeds, notes=notes,
                          wall_s=time.perf_counter() - t0)
-    compare.plot_rows(RESULTS / f"{name}.png", rows, records, targets[0], seeds[0],
-                      title=f"{title}: {targets[0].name}, seed {seeds[0]}")
+    compare.plot_rows(s.results / f"{name}.png", rows, records, targets[0], s.seeds[0],
+                      title=f"{title}: {targets[0].name}, seed {s.seeds[0]}")
     print(compare.markdown(summary))
-    print(f"wrote {RESULTS / name}.md, .json, .png")
+    print(f"wrote {s.results / name}.md, .json, .png")
     return summary
 
 
-def compare_cfg(model: str) -> dict:
+def model_record(model: str, base: str) -> dict:
     from jaxvo.config import to_dict
 
     source, overrides = zoo.MODELS[model]
-    cfg, _ = zoo.model_config(model, 0)
+    cfg, _ = zoo.model_config(model, 0, base)
     return {"source": source, "overrides": list(overrides), "config": to_dict(cfg)}

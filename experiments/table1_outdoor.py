@@ -15,22 +15,20 @@ FA_OFF = ("meta.feature_align=False",)
 
 
 def main() -> None:
-    args = common.parser(__doc__).parse_args()
-    seeds = [int(s) for s in args.seeds.split(",")]
+    s = common.setup(__doc__)
     c = lambda online, pre, lstm, fa: (("online", online), ("pretrain", pre), ("LSTM", lstm), ("FA", fa))
     rows = [
-        Row("standard, frozen", common.ckpt("standard"), "none", columns=c("-", "standard", "yes", "yes")),
-        Row("standard + naive", common.ckpt("standard"), "naive", columns=c("naive", "standard", "yes", "yes")),
-        Row("meta, frozen", common.ckpt("meta"), "none", columns=c("-", "meta", "yes", "yes")),
-        Row("meta + naive", common.ckpt("meta"), "naive", columns=c("naive", "meta", "yes", "yes")),
-        Row("meta, no LSTM, no FA", common.ckpt("meta_nolstm"), "meta", overrides=FA_OFF, columns=c("meta", "meta", "-", "-")),
-        Row("meta, no FA", common.ckpt("meta"), "meta", overrides=FA_OFF, columns=c("meta", "meta", "yes", "-")),
-        Row("meta, no LSTM", common.ckpt("meta_nolstm"), "meta", columns=c("meta", "meta", "-", "yes")),
-        Row("meta (ours)", common.ckpt("meta"), "meta", columns=c("meta", "meta", "yes", "yes")),
+        Row("standard, frozen", s.ckpt("standard"), "none", columns=c("-", "standard", "yes", "yes")),
+        Row("standard + naive", s.ckpt("standard"), "naive", columns=c("naive", "standard", "yes", "yes")),
+        Row("meta, frozen", s.ckpt("meta"), "none", columns=c("-", "meta", "yes", "yes")),
+        Row("meta + naive", s.ckpt("meta"), "naive", columns=c("naive", "meta", "yes", "yes")),
+        Row("meta, no LSTM, no FA", s.ckpt("meta_nolstm"), "meta", overrides=FA_OFF, columns=c("meta", "meta", "-", "-")),
+        Row("meta, no FA", s.ckpt("meta"), "meta", overrides=FA_OFF, columns=c("meta", "meta", "yes", "-")),
+        Row("meta, no LSTM", s.ckpt("meta_nolstm"), "meta", columns=c("meta", "meta", "-", "yes")),
+        Row("meta (ours)", s.ckpt("meta"), "meta", columns=c("meta", "meta", "yes", "yes")),
     ]
-    common.run("table1_outdoor", "Tables 1 and 5 (miniature): town_sunny 00-08 -> unseen 09, 10", rows,
-               common.kitti_targets("town_sunny"), ["meta", "standard", "meta_nolstm"], seeds,
-               progress=not args.no_progress)
+    common.run(s, "table1_outdoor", "Tables 1 and 5 (miniature): town_sunny 00-08 -> unseen 09, 10", rows,
+               s.kitti_targets("town_sunny"), ["meta", "standard", "meta_nolstm"])
 
 
 if __name__ == "__main__":

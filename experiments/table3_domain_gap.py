@@ -10,12 +10,11 @@ from jaxvo.compare import Row
 
 
 def main() -> None:
-    args = common.parser(__doc__).parse_args()
-    seeds = [int(s) for s in args.seeds.split(",")]
-    rows = [Row(f"virtual_flat -> {label}", common.ckpt("meta_virtual"), mode, columns=(("online", mode),))
+    s = common.setup(__doc__)
+    rows = [Row(f"virtual_flat -> {label}", s.ckpt("meta_virtual"), mode, columns=(("online", mode),))
             for label, mode in (("frozen", "none"), ("naive online", "naive"), ("meta online", "meta"))]
-    common.run("table3_domain_gap", "Table 3 (miniature): virtual_flat 00-08 -> town_photo 09, 10", rows,
-               common.kitti_targets("town_photo"), ["meta_virtual"], seeds, progress=not args.no_progress)
+    common.run(s, "table3_domain_gap", "Table 3 (miniature): virtual_flat 00-08 -> town_photo 09, 10", rows,
+               s.kitti_targets("town_photo"), ["meta_virtual"])
 
 
 if __name__ == "__main__":

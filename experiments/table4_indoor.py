@@ -9,17 +9,17 @@ import common
 from jaxvo.compare import Row, Target
 
 FRAMES = 300  # 10 s at 30 Hz
-RENDER = (96, 128)  # rendered at 4:3, resized to the model's 32x96 by the loader
+RENDER = (96, 128)  # mini: rendered at 4:3, resized to the model's 32x96 by the loader (paper: 240x320)
 
 
 def main() -> None:
-    args = common.parser(__doc__).parse_args()
-    seeds = [int(s) for s in args.seeds.split(",")]
-    rows = [Row(f"town_sunny -> {label}", common.ckpt("meta"), mode, columns=(("online", mode),))
+    s = common.setup(__doc__)
+    rows = [Row(f"town_sunny -> {label}", s.ckpt("meta"), mode, columns=(("online", mode),))
             for label, mode in (("frozen", "none"), ("naive online", "naive"), ("meta online", "meta"))]
-    targets = [Target("room_handheld", s, FRAMES, RENDER) for s in ("00", "01")]
-    common.run("table4_indoor", "Table 4 (miniature): town_sunny 00-08 -> room_handheld 00, 01 (TUM)", rows,
-               targets, ["meta"], seeds, progress=not args.no_progress,
+    render = RENDER if s.config == "mini" else (240, 320)
+    targets = [Target("room_handheld", q, FRAMES, render) for q in ("00", "01")]
+    common.run(s, "table4_indoor", "Table 4 (miniature): town_sunny 00-08 -> room_handheld 00, 01 (TUM)", rows,
+               targets, ["meta"],
                notes="Indoor frames are rendered at 96x128 (4:3) and resized to the model's 32x96, as "
                      "the real TUM 640x480 frames would be; K is scaled with them.")
 

@@ -9,14 +9,13 @@ from jaxvo.compare import Row
 
 
 def main() -> None:
-    args = common.parser(__doc__, seeds="0").parse_args()
-    seeds = [int(s) for s in args.seeds.split(",")]
+    s = common.setup(__doc__, seeds="0")
     rows = []
     for n, model in ((3, "meta"), (5, "meta_n5")):
         for label, mode in (("frozen", "none"), ("meta online", "meta")):
-            rows.append(Row(f"N = {n}, {label}", common.ckpt(model), mode, columns=(("N", str(n)), ("online", mode))))
-    common.run("window_length", "Window length N (miniature): town_sunny -> unseen 09, 10", rows,
-               common.kitti_targets("town_sunny"), ["meta", "meta_n5"], seeds, progress=not args.no_progress)
+            rows.append(Row(f"N = {n}, {label}", s.ckpt(model), mode, columns=(("N", str(n)), ("online", mode))))
+    common.run(s, "window_length", "Window length N (miniature): town_sunny -> unseen 09, 10", rows,
+               s.kitti_targets("town_sunny"), ["meta", "meta_n5"])
 
 
 if __name__ == "__main__":

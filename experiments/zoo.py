@@ -1,8 +1,9 @@
 """The pretrained models of the miniature experiments, and the command that trains them.
 
-Each model is the `mini` config (configs/mini.py) plus overrides, pretrained on a synthetic
-source domain (sequences 00-08, `SOURCE_FRAMES` frames each at the model's size) into
-`experiments/runs/<model>-s<seed>/` with `train.seed = seed`. Runs resume, and the ones that
+Each model is a base config (`mini` by default: configs/mini.py; `--config paper` for the
+paper's settings on a GPU) plus overrides, pretrained on a synthetic source domain (sequences
+00-08, `SOURCE_FRAMES` frames each at the model's size; the preset's 500 for `paper`) into
+`experiments/runs/<model>-s<seed>/` (`runs/<config>/...` for other bases) with `train.seed = seed`. Runs resume, and the ones that
 share a network compile once (one process).
 
     python experiments/zoo.py --models meta,standard --seeds 0,1,2
@@ -30,58 +31,68 @@ MODELS: dict[str, tuple[str, tuple[str, ...]]] = {
 }
 
 
-def model_config(name: str, seed: int):
-    """`(cfg, source preset)` of a zoo model."""
+def model_config(name: str, seed: int, base: str = "mini"):
+    """`(cfg, source preset)` of a zoo model built on the `base` config (mini, cpu, paper, a file)."""
     from jaxvo.config import load_config, override
 
     if name not in MODELS:
         raise ValueError(f"model {name!r}: expected one of {', '.join(MODELS)}")
     source, overrides = MODELS[name]
-    return override(load_config("mini"), list(overrides) + [f"train.seed={seed}"]), source
+    return override(load_config(base), list(overrides) + [f"train.seed={seed}"]), source
 
 
-def run_dir(name: str, seed: int) -> Path:
-    return RUNS / f"{name}-s{seed}"
+def run_dir(name: str, seed: int, base: str = "mini") -> Path:
+    """`runs/<model>-s<seed>` for the mini config, `runs/<base>/<model>-s<seed>` otherwise."""
+    return (RUNS if base == "mini" else RUNS / Path(base).stem) / f"{name}-s{seed}"
 
 
-def pretrain_model(name: str, seed: int, *, progress: bool = True) -> Path:
+def source_frames(base: str) -> int | None:
+    """Frames per source sequence: 200 for the CPU configs, the preset's 500 for `paper`."""
+    return None if base == "paper" else SOURCE_FRAMES
+
+
+def pretrain_model(name: str, seed: int, *, base: str = "mini", progress: bool = True) -> Path:
     """Pretrains (or resumes, or finds finished) one zoo model; returns its run directory."""
     from jaxvo.data.synth import ensure_dataset
     from jaxvo.data.synth.presets import SOURCE_SEQS
     from jaxvo.train.pretrain import pretrain
 
-    cfg, source = model_config(name, seed)
+    cfg, source = model_config(name, seed, base)
     size = (cfg.model.height, cfg.model.width)
-    root = ensure_dataset(source, seqs=SOURCE_SEQS, frames=SOURCE_FRAMES, size=size, seed=0, progress=progress)
-    out = run_dir(name, seed)
+    root = ensure_dataset(source, seqs=SOURCE_SEQS, frames=source_frames(base), size=size, seed=0, progress=progress)
+    out = run_dir(name, seed, base)
     t0 = time.perf_counter()
     pretrain(cfg, out, data_root=root, seqs=list(SOURCE_SEQS), progress=progress)
     print(f"zoo: {name} seed {seed}: {out} ({time.perf_counter() - t0:.0f} s)", flush=True)
     return out
 
 
-def export_model(name: str, seed: int, dest) -> Path:
+def export_model(name: str, seed: int, dest, base: str = "mini") -> Path:
     """Writes a finished zoo model as one `.npz` (what `jaxvo demo` ships; see jaxvo/train/export.py)."""
     from jaxvo.train import checkpoint, export
 
-    run = run_dir(name, seed)
+    run = run_dir(name, seed, base)
     return export.save(dest, checkpoint.load_pretrained(run), checkpoint.read_record(run))
 
 
 def main() -> None:
+    from jaxvo.cli import enable_compilation_cache
+
+    enable_compilation_cache()
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--models", default=",".join(MODELS), help="comma-separated model names")
     parser.add_argument("--seeds", default="0", help="comma-separated pretraining seeds")
+    parser.add_argument("--config", default="mini", help="base config: mini (default), cpu, paper (a GPU job) or a file")
     parser.add_argument("--export", default=None, metavar="FILE.npz",
                         help="export the (single) model and seed given to FILE.npz instead of training")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args()
     if args.export:
-        print(export_model(args.models, int(args.seeds), args.export))
+        print(export_model(args.models, int(args.seeds), args.export, args.config))
         return
     for seed in (int(s) for s in args.seeds.split(",")):
         for name in args.models.split(","):
-            pretrain_model(name.strip(), seed, progress=not args.no_progress)
+            pretrain_model(name.strip(), seed, base=args.config, progress=not args.no_progress)
 
 
 if __name__ == "__main__":

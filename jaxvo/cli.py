@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 # name -> (module, one-line help). Order is the order shown in `jaxvo --help`.
@@ -19,6 +20,24 @@ _COMMANDS = {
     "adapt": ("jaxvo.commands.adapt", "run a model on a sequence while it adapts online"),
     "eval": ("jaxvo.commands.eval", "evaluate a trajectory against ground truth"),
 }
+
+
+# Commands that compile XLA programs; they use the persistent compilation cache.
+_COMPILING = ("demo", "pretrain", "adapt")
+
+
+def enable_compilation_cache() -> str | None:
+    """Points JAX's persistent compilation cache at `$JAXVO_XLA_CACHE` (default
+    `~/.cache/jaxvo/xla`; `off` disables it), so a second run of the same step starts in seconds
+    instead of recompiling. Returns the directory, or None when disabled."""
+    path = os.environ.get("JAXVO_XLA_CACHE", os.path.join(os.path.expanduser("~"), ".cache", "jaxvo", "xla"))
+    if path.strip().lower() in ("", "0", "off", "none", "false"):
+        return None
+    import jax
+
+    jax.config.update("jax_compilation_cache_dir", path)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+    return path
 
 
 class UserError(Exception):
@@ -48,6 +67,8 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 0 if args.command is None else 2
+    if args.command in _COMPILING:
+        enable_compilation_cache()
     try:
         return int(args.func(args) or 0)
     except (UserError, FileNotFoundError, ValueError) as e:
