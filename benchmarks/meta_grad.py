@@ -1,20 +1,63 @@
 """Benchmark: forward, plain training step, exact and first-order meta-steps (Eq. 3).
 
-Prints one JSON line per (config, step) with the machine, versions, shapes, compile time and
-median step time over `--runs` runs after compile (`block_until_ready`), and peak RSS.
+Prints JSON lines, each with the machine, versions and shapes:
 
-    python benchmarks/meta_grad.py --config cpu --runs 5
+- `fma_peak`: the measured f32 matmul peak, `(S, S) @ (S, S)` jitted, median over runs, in
+  GFLOP/s (2 S^3 flops per product), the reference for every "fraction of peak";
+- one `meta_grad` line per step on one real synthetic window pair `D_i`, `D_{i+1}` (`images`
+  `(B, N, H, W, 3)` in [0, 1], `K` `(B, 3, 3)`; stream state `initial_state(F, cfg, B)`):
+    `forward`           `L(theta, D_i)`, the loss only;
+    `train`             `grad L(theta, D_i)` (loss + grad, Eq. 2);
+    `meta_first_order`  grad of Eq. 3 with the inner gradient stopped;
+    `meta_exact`        grad of Eq. 3 through the inner gradient (Hessian-vector products);
+  with the compile time (trace + lower + compile), the median step time over `--runs` runs after
+  compile and one warm-up (`block_until_ready`), FLOPs, achieved GFLOP/s and fraction of peak,
+  and memory (below);
+- `bwd`: `train` minus `forward` (time and FLOPs), the backward pass; the issue's target is a
+  backward throughput of at least 30% of the measured FMA peak;
+- `meta_grad_fidelity`: cosine similarity and relative norm difference `|g_exact - g_fo| / |g_exact|`
+  between the first-order and exact meta-gradients, flattened over all parameters (and per
+  sub-network), random init or `--ckpt` as the line states;
+- `meta_grad_summary`: exact / first-order ratios of time, compile time, FLOPs and memory.
+
+FLOPs: `gflops_xla` is XLA's cost analysis of the compiled program (all ops; a while loop's
+body, e.g. the ConvLSTM scan, is counted once whatever its trip count); `gflops_fma` counts only
+convolutions and matmuls (2 x multiply-adds; a transposed convolution's taps on inserted zeros
+excluded) in the traced program, scan bodies times their length, remat recomputation included.
+`gflops_fma` / `peak_frac_fma` are the ones to compare with an FMA peak. Precision is the
+default one for both the model and the peak (on GPUs that allows TF32 for f32).
+
+Memory: `xla_temp_mb` / `xla_args_mb` / `xla_out_mb` are XLA's buffer assignment of the compiled
+step (exact and deterministic, CPU and GPU). On CPU, `rss_peak_mb` is the peak resident set while
+the timed runs execute (VmHWM reset through /proc/self/clear_refs after compile and malloc_trim;
+a 1 ms sampler where that is not allowed) and `rss_delta_mb` that peak minus the resident set
+before the runs; `compile_rss_delta_mb` the same for compiling. On GPU, `device_peak_mb` is
+`memory_stats()['peak_bytes_in_use']`, a process-wide peak: use `--isolate` (one fresh process
+per step) to make it per step; `--isolate` also keeps earlier steps' freed memory out of the
+CPU numbers.
+
+    python benchmarks/meta_grad.py --config cpu --isolate --out benchmarks/results.jsonl   # 64x208, N = 3
+    python benchmarks/meta_grad.py --config paper --isolate --out benchmarks/results.jsonl # 128x416, N = 9
+    python benchmarks/meta_grad.py --config tiny --runs 3      # smoke run (minutes on a busy CPU)
 """
 
 from __future__ import annotations
 
 import argparse
-import functools
+import ctypes
+import dataclasses
 import json
+import math
+import os
 import platform
 import resource
 import statistics
+import subprocess
+import sys
+import tempfile
+import threading
 import time
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -23,63 +66,380 @@ import numpy as np
 import jaxvo
 from jaxvo import config
 from jaxvo.meta import initial_state, meta_value_and_grad, naive_value_and_grad, task_loss
+from jaxvo.meta.online import feature_beta
 from jaxvo.nets import model
 
-
-def _window(cfg, key, batch):
-    m = cfg.model
-    images = jax.random.uniform(key, (batch, m.window, m.height, m.width, 3))
-    K = jnp.broadcast_to(jnp.array([[0.6 * m.width, 0, m.width / 2 - 0.5], [0, 0.6 * m.width, m.height / 2 - 0.5],
-                                    [0, 0, 1.0]]), (batch, 3, 3))
-    return {"images": images, "K": K}
+STEPS = ("forward", "train", "meta_first_order", "meta_exact")
+BWD_TARGET = 0.30  # fraction of the FMA peak the backward pass should reach (issue 6)
 
 
-def _time(fn, *args, runs):
-    t0 = time.perf_counter()
-    jax.block_until_ready(fn(*args))
-    compile_s = time.perf_counter() - t0
+# --- machine, output ---------------------------------------------------------------------------
+
+def machine() -> dict:
+    """The machine, load and versions, for every JSON line."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        cpu = next(l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    dev = jax.devices()[0]
+    import jaxlib
+
+    return {
+        "machine": cpu, "cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count(),
+        "loadavg": [round(x, 2) for x in os.getloadavg()], "platform": dev.platform, "device": str(dev.device_kind),
+        "devices": jax.device_count(), "jax": jax.__version__, "jaxlib": jaxlib.__version__, "jaxvo": jaxvo.__version__,
+        "numpy": np.__version__, "python": platform.python_version(),
+    }
+
+
+def emit(row: dict, out: str | None) -> None:
+    """Prints `row` as one JSON line and appends it to `out`."""
+    line = json.dumps(row)
+    print(line, flush=True)
+    if out:
+        with open(out, "a") as f:
+            f.write(line + "\n")
+
+
+# --- memory ------------------------------------------------------------------------------------
+
+def _status_kb(field: str) -> float | None:
+    """A `kB` field of /proc/self/status (VmRSS, VmHWM), None off Linux."""
+    try:
+        with open("/proc/self/status") as f:
+            return next(float(l.split()[1]) for l in f if l.startswith(field + ":"))
+    except (OSError, StopIteration):
+        return None
+
+
+def rss_mb() -> float:
+    """Current resident set (MiB); the running peak where /proc is missing."""
+    kb = _status_kb("VmRSS")
+    return (kb if kb is not None else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss) / 1024.0
+
+
+def trim() -> None:
+    """Returns freed heap to the OS (glibc), so a later peak counts pages the step really touches."""
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):
+        pass
+
+
+class PeakRSS:
+    """Peak resident set inside a `with` block: VmHWM after a reset, else a 1 ms sampler."""
+
+    def __enter__(self):
+        self.base = rss_mb()
+        try:
+            with open("/proc/self/clear_refs", "w") as f:
+                f.write("5")  # resets VmHWM to the current RSS (Linux >= 4.0)
+            self.exact, self._stop = True, None
+        except OSError:
+            self.exact, self._stop, self._samples = False, threading.Event(), [self.base]
+            self._thread = threading.Thread(target=self._sample, daemon=True)
+            self._thread.start()
+        return self
+
+    def _sample(self):
+        while not self._stop.wait(0.001):
+            self._samples.append(rss_mb())
+
+    def __exit__(self, *exc):
+        if self.exact:
+            self.peak = _status_kb("VmHWM") / 1024.0
+        else:
+            self._stop.set()
+            self._thread.join()
+            self.peak = max(self._samples + [rss_mb()])
+        self.delta = self.peak - self.base
+        return False
+
+
+def _device_mb(key: str) -> float | None:
+    """`memory_stats()[key]` of the first device in MiB (None on CPU)."""
+    stats = jax.devices()[0].memory_stats()
+    return stats[key] / 2**20 if stats and key in stats else None
+
+
+# --- FLOPs -------------------------------------------------------------------------------------
+
+def xla_flops(compiled) -> float:
+    """FLOPs of a compiled program from XLA's cost analysis (a dict, or a list of dicts)."""
+    ca = compiled.cost_analysis()
+    ca = [ca] if isinstance(ca, dict) else list(ca or [])
+    return float(sum(c.get("flops", 0.0) for c in ca))
+
+
+def fma_flops(jaxpr) -> float:
+    """2 x multiply-adds of every convolution and matmul in a jaxpr; scan bodies times `length`."""
+    from jax.extend.core import jaxprs_in_params
+
+    total = 0.0
+    for eqn in jaxpr.eqns:
+        name = eqn.primitive.name
+        if name == "dot_general":
+            (contract, _), _ = eqn.params["dimension_numbers"]
+            k = math.prod(eqn.invars[0].aval.shape[i] for i in contract)
+            total += 2.0 * k * math.prod(eqn.outvars[0].aval.shape)
+        elif name == "conv_general_dilated":
+            rhs, spec = eqn.invars[1].aval.shape, eqn.params["dimension_numbers"].rhs_spec
+            per_out = rhs[spec[1]] * math.prod(rhs[i] for i in spec[2:])  # in-features x kernel taps
+            per_out /= math.prod(eqn.params["lhs_dilation"])  # a transposed conv's taps on inserted zeros are no work
+            total += 2.0 * per_out * math.prod(eqn.outvars[0].aval.shape)
+        subs = [fma_flops(j) for j in jaxprs_in_params(eqn.params)]
+        if name == "cond":
+            total += max(subs, default=0.0)
+        else:
+            total += (eqn.params["length"] if name == "scan" else 1) * sum(subs)
+    return total
+
+
+# --- the measured functions --------------------------------------------------------------------
+
+def fma_peak(size: int, runs: int) -> dict:
+    """Median f32 `(size, size) @ (size, size)` throughput (GFLOP/s) at default precision."""
+    ka, kb = jax.random.split(jax.random.PRNGKey(0))
+    a, b = jax.random.normal(ka, (size, size)), jax.random.normal(kb, (size, size))
+    mm = jax.jit(jnp.matmul).lower(a, b).compile()
+    jax.block_until_ready(mm(a, b))
     times = []
     for _ in range(runs):
         t0 = time.perf_counter()
-        jax.block_until_ready(fn(*args))
+        jax.block_until_ready(mm(a, b))
         times.append(time.perf_counter() - t0)
-    return compile_s, statistics.median(times)
+    med = statistics.median(times)
+    return {"bench": "fma_peak", "op": f"f32 matmul {size}x{size} @ {size}x{size}", "runs": runs,
+            "precision": str(jax.config.jax_default_matmul_precision or "default"),
+            "median_s": round(med, 6), "gflop_s": round(2.0 * size**3 / med / 1e9, 2)}
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--config", default="cpu")
-    parser.add_argument("--batch", type=int, default=1)
-    parser.add_argument("--runs", type=int, default=5)
-    parser.add_argument("--steps", default="forward,train,meta_first_order,meta_exact")
-    args = parser.parse_args()
-    cfg = config.load_config(args.config)
-    graphdef, params, stats = model.init(jax.random.PRNGKey(0), cfg.model)
-    state = initial_state(stats, cfg, args.batch)
-    k1, k2 = jax.random.split(jax.random.PRNGKey(1))
-    d_i, d_next = _window(cfg, k1, args.batch), _window(cfg, k2, args.batch)
-    kw = dict(graphdef=graphdef, cfg=cfg, beta=cfg.meta.beta, carry_index=0)
-    steps = {
-        "forward": jax.jit(lambda p, s, d, _: task_loss(p, s, d, **kw)[0]),
-        "train": jax.jit(lambda p, s, d, _: naive_value_and_grad(p, s, d, **kw)[1]),
-        "meta_first_order": jax.jit(lambda p, s, d, dn: meta_value_and_grad(
-            p, s, d, dn, alpha=cfg.meta.inner_lr, first_order=True, **kw)[1]),
-        "meta_exact": jax.jit(lambda p, s, d, dn: meta_value_and_grad(
-            p, s, d, dn, alpha=cfg.meta.inner_lr, first_order=False, **kw)[1]),
-    }
+def setup(args) -> tuple:
+    """`(cfg, graphdef, params, source_stats, init)` from `--config` / `--ckpt` and shape flags."""
+    if args.ckpt:
+        from jaxvo.train.checkpoint import load_pretrained
+
+        pre = load_pretrained(args.ckpt)
+        cfg, graphdef, params, stats = pre.cfg, pre.graphdef, pre.params, pre.source_stats
+        init = f"checkpoint {args.ckpt} step {pre.step}"
+    else:
+        cfg = config.load_config(args.config)
+    shape = {k: v for k, v in (("height", args.height), ("width", args.width), ("window", args.window)) if v}
+    cfg = dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, **shape))
+    if not args.ckpt:
+        graphdef, params, stats = model.init(jax.random.PRNGKey(args.seed), cfg.model)
+        init = f"random init (seed {args.seed})"
+    return cfg, graphdef, params, stats, init
+
+
+def window_pair(cfg, batch: int, cache: str | None) -> tuple[dict, dict, str]:
+    """`(D_i, D_{i+1})`, one frame apart, from synthetic `town_sunny` sequence 00 (real renders)."""
+    from jaxvo.data import load_window, open_sequence, stack
+    from jaxvo.data.synth import ensure_dataset
+
     m = cfg.model
-    for name in args.steps.split(","):
-        compile_s, median_s = _time(steps[name], params, state, d_i, d_next, runs=args.runs)
-        print(json.dumps({
-            "bench": "meta_grad", "step": name, "config": cfg.name, "batch": args.batch,
-            "height": m.height, "width": m.width, "window": m.window,
-            "params": model.num_params(params), "compile_s": round(compile_s, 3),
-            "median_s": round(median_s, 4), "runs": args.runs,
-            "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
-            "machine": platform.processor() or platform.machine(), "cpus": jax.local_device_count(),
-            "device": str(jax.devices()[0].device_kind), "jax": jax.__version__, "jaxvo": jaxvo.__version__,
-            "numpy": np.__version__,
-        }), flush=True)
+    size = (m.height, m.width)
+    root = ensure_dataset("town_sunny", seqs=["00"], frames=m.window + 1 + batch, size=size, seed=0, root=cache)
+    seq = open_sequence("00", data_root=root)
+    w = stack([load_window(seq, b + np.arange(m.window + 1), size) for b in range(batch)])
+    d_i = {"images": jnp.asarray(w["images"][:, :-1]), "K": jnp.asarray(w["K"])}
+    d_next = {"images": jnp.asarray(w["images"][:, 1:]), "K": jnp.asarray(w["K"])}
+    return d_i, d_next, f"town_sunny seq 00 seed 0, frames 0..{m.window + batch - 1} at {m.height}x{m.width}"
+
+
+def step_functions(cfg, graphdef) -> dict:
+    """The four measured steps, each `f(params, state, d_i, d_next)`."""
+    kw = dict(graphdef=graphdef, cfg=cfg, beta=feature_beta(cfg), carry_index=0)
+    meta = lambda fo: lambda p, s, d, dn: meta_value_and_grad(p, s, d, dn, alpha=cfg.meta.inner_lr, first_order=fo, **kw)[1]
+    return {
+        "forward": lambda p, s, d, dn: task_loss(p, s, d, **kw)[0],
+        "train": lambda p, s, d, dn: naive_value_and_grad(p, s, d, **kw)[1],
+        "meta_first_order": meta(True),
+        "meta_exact": meta(False),
+    }
+
+
+def measure(name: str, fn, inputs: tuple, runs: int) -> tuple[dict, object]:
+    """Compiles and times one step -> (row, the last result)."""
+    trim()
+    with PeakRSS() as compile_mem:
+        t0 = time.perf_counter()
+        traced = jax.jit(fn).trace(*inputs)
+        compiled = traced.lower().compile()
+        compile_s = time.perf_counter() - t0
+    flops = xla_flops(compiled)
+    fma = fma_flops(traced.jaxpr.jaxpr)
+    del traced
+    mem = compiled.memory_analysis()
+    t0 = time.perf_counter()
+    out = jax.block_until_ready(compiled(*inputs))  # warm-up: first-run allocations excluded
+    first_s = time.perf_counter() - t0
+    del out
+    trim()
+    dev_before = _device_mb("bytes_in_use")
+    times = []
+    with PeakRSS() as run_mem:
+        for _ in range(runs):
+            t0 = time.perf_counter()
+            out = jax.block_until_ready(compiled(*inputs))
+            times.append(time.perf_counter() - t0)
+    med = statistics.median(times)
+    row = {
+        "bench": "meta_grad", "step": name, "compile_s": round(compile_s, 3), "first_run_s": round(first_s, 4),
+        "median_s": round(med, 5), "min_s": round(min(times), 5), "max_s": round(max(times), 5), "runs": runs,
+        "gflops_xla": round(flops / 1e9, 4), "gflops_fma": round(fma / 1e9, 4),
+        "gflop_s_xla": round(flops / med / 1e9, 3), "gflop_s_fma": round(fma / med / 1e9, 3),
+        "xla_temp_mb": round(mem.temp_size_in_bytes / 2**20, 2), "xla_args_mb": round(mem.argument_size_in_bytes / 2**20, 2),
+        "xla_out_mb": round(mem.output_size_in_bytes / 2**20, 2),
+        "rss_before_mb": round(run_mem.base, 1), "rss_peak_mb": round(run_mem.peak, 1), "rss_delta_mb": round(run_mem.delta, 1),
+        "compile_rss_peak_mb": round(compile_mem.peak, 1), "compile_rss_delta_mb": round(compile_mem.delta, 1),
+        "rss_exact": run_mem.exact, "loadavg_1m_after_runs": round(os.getloadavg()[0], 2), "process_max_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+    }
+    if dev_before is not None:
+        row.update(device_in_use_mb=round(dev_before, 1), device_peak_mb=round(_device_mb("peak_bytes_in_use"), 1))
+    return row, out
+
+
+def flat_by_net(grads) -> dict[str, np.ndarray]:
+    """float64 vectors of a gradient tree, one per top-level sub-network."""
+    return {k: np.concatenate([np.ravel(np.asarray(x, np.float64)) for x in jax.tree.leaves(v)]) for k, v in grads.items()}
+
+
+def fidelity(fo: dict, ex: dict) -> dict:
+    """Cosine and relative norm difference of first-order vs exact meta-gradients (per net + all)."""
+    def compare(a, b):  # None where a gradient is zero (e.g. MaskNet with loss.use_mask=False)
+        na, nb = float(np.linalg.norm(a)), float(np.linalg.norm(b))
+        return {"cosine": float(a @ b / (na * nb)) if na * nb > 0 else None,
+                "rel_norm_diff": float(np.linalg.norm(b - a) / nb) if nb > 0 else None,
+                "norm_first_order": na, "norm_exact": nb}
+
+    keys = sorted(fo)
+    per_net = {}
+    for k in keys:
+        c = compare(fo[k], ex[k])
+        per_net[k] = {key: None if c[key] is None else round(c[key], 6) for key in ("cosine", "rel_norm_diff")}
+    everything = compare(np.concatenate([fo[k] for k in keys]), np.concatenate([ex[k] for k in keys]))
+    return {**everything, "per_net": per_net}
+
+
+# --- driver ------------------------------------------------------------------------------------
+
+def parse(argv=None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0], epilog=__doc__.split("\n\n", 1)[1],
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--config", default="cpu", help="preset (tiny, cpu, paper) or configs/NAME.py (default cpu)")
+    p.add_argument("--ckpt", default=None, metavar="RUN_DIR", help="pretrained params from a `jaxvo pretrain` run (its config; replaces --config)")
+    p.add_argument("--height", type=int, default=None, help="override model.height (px)")
+    p.add_argument("--width", type=int, default=None, help="override model.width (px)")
+    p.add_argument("--window", type=int, default=None, help="override model.window N (frames)")
+    p.add_argument("--batch", type=int, default=1, help="windows per step B (default 1)")
+    p.add_argument("--runs", type=int, default=5, help="timed runs per step after compile and one warm-up (default 5)")
+    p.add_argument("--steps", default=",".join(STEPS), help=f"comma-separated subset of {','.join(STEPS)}")
+    p.add_argument("--isolate", action="store_true", help="measure each step in a fresh process (per-step peak memory)")
+    p.add_argument("--peak-size", type=int, default=None, help="matmul size S of the FMA peak (default 2048 on CPU, 8192 on GPU)")
+    p.add_argument("--seed", type=int, default=0, help="random-init seed")
+    p.add_argument("--cache", default=None, metavar="DIR", help="synthetic data cache (default $JAXVO_CACHE or ~/.cache/jaxvo/synth)")
+    p.add_argument("--out", default=None, metavar="FILE", help="also append the JSON lines to FILE")
+    p.add_argument("--child", default=None, help=argparse.SUPPRESS)  # --isolate: directory for this step's result
+    args = p.parse_args(argv)
+    bad = set(args.steps.split(",")) - set(STEPS)
+    if bad:
+        p.error(f"--steps: unknown {', '.join(sorted(bad))}; expected a subset of {','.join(STEPS)}")
+    return args
+
+
+def run_steps(args, names) -> tuple[list[dict], dict, dict]:
+    """Measures `names` in this process -> (rows, gradients of the meta steps, shared fields)."""
+    cfg, graphdef, params, stats, init = setup(args)
+    d_i, d_next, data = window_pair(cfg, args.batch, args.cache)
+    state = initial_state(stats, cfg, args.batch)
+    fns = step_functions(cfg, graphdef)
+    m = cfg.model
+    shared = {"config": cfg.name, "batch": args.batch, "height": m.height, "width": m.width, "window": m.window,
+              "params": model.num_params(params), "init": init, "data": data, "beta": feature_beta(cfg),
+              "inner_lr": cfg.meta.inner_lr, "isolated": bool(args.child)}
+    rows, grads = [], {}
+    for name in names:
+        row, out = measure(name, fns[name], (params, state, d_i, d_next), args.runs)
+        rows.append(row)
+        if name.startswith("meta"):
+            grads[name] = flat_by_net(out)
+        del out
+    return rows, grads, shared
+
+
+def run_isolated(args, names) -> tuple[list[dict], dict, dict]:
+    """Runs each step in a fresh `python meta_grad.py --child DIR` process."""
+    flags = [f"--{k}={v}" for k, v in (("config", args.config), ("ckpt", args.ckpt), ("height", args.height),
+                                        ("width", args.width), ("window", args.window), ("batch", args.batch),
+                                        ("runs", args.runs), ("seed", args.seed), ("cache", args.cache)) if v is not None]
+    rows, grads, shared = [], {}, {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in names:
+            d = Path(tmp) / name
+            d.mkdir()
+            rc = subprocess.run([sys.executable, os.path.abspath(__file__), *flags, f"--steps={name}", f"--child={d}"]).returncode
+            if rc != 0:  # e.g. killed for memory: report it and go on with the other steps
+                rows.append({"bench": "meta_grad", "step": name, "error": f"child process exited with {rc}"})
+                continue
+            res = json.loads((d / "rows.json").read_text())
+            rows += res["rows"]
+            shared = res["shared"]
+            if name.startswith("meta"):
+                with np.load(d / f"{name}.npz") as z:
+                    grads[name] = {k: z[k] for k in z.files}
+    return rows, grads, shared
+
+
+def main(argv=None) -> None:
+    args = parse(argv)
+    names = args.steps.split(",")
+    if args.child:
+        rows, grads, shared = run_steps(args, names)
+        Path(args.child, "rows.json").write_text(json.dumps({"rows": rows, "shared": shared}))
+        for name, g in grads.items():
+            np.savez(Path(args.child, f"{name}.npz"), **g)
+        return
+    size = args.peak_size or (2048 if jax.devices()[0].platform == "cpu" else 8192)
+    peak = fma_peak(size, max(args.runs, 5))
+    emit({**peak, **machine()}, args.out)
+    if args.isolate:
+        window_pair(setup(args)[0], args.batch, args.cache)  # render the data once, before the children
+        rows, grads, shared = run_isolated(args, names)
+    else:
+        rows, grads, shared = run_steps(args, names)
+    shared = {**shared, "isolated": args.isolate}
+    frac = lambda gflop_s: round(gflop_s / peak["gflop_s"], 4)
+    by = {}
+    for row in rows:
+        if "error" not in row:
+            row.update(peak_frac_xla=frac(row["gflop_s_xla"]), peak_frac_fma=frac(row["gflop_s_fma"]))
+            by[row["step"]] = row
+        emit({**row, **shared, **machine()}, args.out)
+    if "forward" in by and "train" in by:
+        f, t = by["forward"], by["train"]
+        dt = t["median_s"] - f["median_s"]
+        gx, gf = t["gflops_xla"] - f["gflops_xla"], t["gflops_fma"] - f["gflops_fma"]
+        bwd = {"bench": "meta_grad", "step": "bwd", "of": "train - forward", "median_s": round(dt, 5),
+               "gflops_xla": round(gx, 4), "gflops_fma": round(gf, 4),
+               "gflop_s_xla": round(gx / dt, 3) if dt > 0 else None, "gflop_s_fma": round(gf / dt, 3) if dt > 0 else None}
+        bwd.update(peak_frac_xla=frac(bwd["gflop_s_xla"]) if dt > 0 else None,
+                   peak_frac_fma=frac(bwd["gflop_s_fma"]) if dt > 0 else None, target_peak_frac=BWD_TARGET,
+                   meets_target=bool(dt > 0 and bwd["gflop_s_fma"] / peak["gflop_s"] >= BWD_TARGET))
+        by["bwd"] = bwd
+        emit({**bwd, **shared, **machine()}, args.out)
+    if {"meta_first_order", "meta_exact"} <= grads.keys():
+        emit({"bench": "meta_grad_fidelity", **fidelity(grads["meta_first_order"], grads["meta_exact"]), **shared, **machine()}, args.out)
+    if {"meta_first_order", "meta_exact"} <= by.keys():
+        fo, ex = by["meta_first_order"], by["meta_exact"]
+        keys = ("median_s", "compile_s", "gflops_xla", "gflops_fma", "xla_temp_mb", "rss_delta_mb", "rss_peak_mb",
+                "compile_rss_delta_mb", "device_peak_mb")
+        ratio = {k: round(ex[k] / fo[k], 3) for k in keys if k in fo and fo[k]}
+        summary = {"bench": "meta_grad_summary", "exact_over_first_order": ratio, "fma_peak_gflop_s": peak["gflop_s"]}
+        if "bwd" in by:
+            summary.update(bwd_peak_frac_fma=by["bwd"]["peak_frac_fma"], bwd_meets_target=by["bwd"]["meets_target"])
+        emit({**summary, **shared, **machine()}, args.out)
 
 
 if __name__ == "__main__":

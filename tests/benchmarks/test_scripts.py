@@ -1,0 +1,71 @@
+"""The benchmark scripts run end to end and print well-formed JSON lines (a one-level network at
+16x32 without MaskNet or ConvLSTM, so that each step compiles in seconds); their FLOP counter
+matches hand counts."""
+
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import pytest
+
+BENCH = Path(__file__).resolve().parents[2] / "benchmarks"
+MICRO = '''
+import dataclasses
+from jaxvo import config
+
+def get_config():
+    t = config.tiny()
+    return dataclasses.replace(t, name="micro", loss=dataclasses.replace(t.loss, use_mask=False), model=dataclasses.replace(
+        t.model, height=16, width=32, window=3, depth_channels=(2,), depth_kernels=(3,), pose_channels=(2,),
+        pose_kernels=(3,), pose_hidden=2, mask_channels=(2,), mask_kernels=(3,), num_scales=1, conv_lstm=False))
+'''
+
+
+def _load(name):
+    sys.path.insert(0, str(BENCH))
+    spec = importlib.util.spec_from_file_location(f"bench_{name}", BENCH / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def micro(tmp_path_factory):
+    path = tmp_path_factory.mktemp("cfg") / "micro.py"
+    path.write_text(MICRO)
+    return str(path)
+
+
+def test_fma_flops_counts_convs_matmuls_and_scan_lengths():
+    mg = _load("meta_grad")
+    x, w = jnp.ones((2, 8, 12, 5)), jnp.ones((3, 3, 5, 7))
+    conv = lambda x, w: jax.lax.conv_general_dilated(x, w, (2, 2), "SAME", dimension_numbers=("NHWC", "HWIO", "NHWC"))
+    fwd = 2 * (2 * 4 * 6 * 7) * (5 * 9)
+    assert mg.fma_flops(jax.make_jaxpr(conv)(x, w).jaxpr) == fwd
+    r = jnp.ones((2, 4, 6, 7))
+    grad = jax.grad(lambda x, w: jnp.sum(conv(x, w) * r), argnums=(0, 1))
+    assert mg.fma_flops(jax.make_jaxpr(grad)(x, w).jaxpr) == pytest.approx(3 * fwd)  # forward, d/dx, d/dw
+    a, m = jnp.ones((4, 3)), jnp.ones((3, 3))
+    scan = lambda a, m: jax.lax.scan(lambda c, xi: (c @ m + xi, None), a[0], a)[0]
+    assert mg.fma_flops(jax.make_jaxpr(scan)(a, m).jaxpr) == 4 * 2 * 3 * 3
+
+
+def test_online_fps_prints_one_single_trace_row_per_run(micro, tmp_path, capsys):
+    rows = _load("online_fps").main(["--config", micro, "--windows", "3", "--sizes", "16x32", "--modes", "none",
+                                     "--frames", "8", "--cache", str(tmp_path / "synth"), "--out", str(tmp_path / "r.jsonl")])
+    (row,) = rows
+    assert row["bench"] == "online_fps" and row["traces"] == 1 and isinstance(row["flat"], bool) and row["frames"] == 8 and row["fps"] > 0
+    assert (row["height"], row["width"], row["window"]) == (16, 32, 3) and "jax" in row
+    assert json.loads((tmp_path / "r.jsonl").read_text()) == json.loads(capsys.readouterr().out.strip())
+
+
+def test_meta_grad_prints_peak_step_and_bwd_rows(micro, tmp_path, capsys):
+    _load("meta_grad").main(["--config", micro, "--steps", "forward,train", "--runs", "2", "--peak-size", "256",
+                             "--cache", str(tmp_path / "synth")])
+    rows = [json.loads(l) for l in capsys.readouterr().out.splitlines()]
+    assert [r.get("step", r["bench"]) for r in rows] == ["fma_peak", "forward", "train", "bwd"]
+    assert all(r["gflops_fma"] > 0 and r["gflops_xla"] > 0 for r in rows[1:])
+    assert rows[0]["gflop_s"] > 0 and rows[1]["xla_temp_mb"] >= 0 and rows[1]["height"] == 16
