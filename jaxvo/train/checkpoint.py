@@ -68,9 +68,18 @@ def _flat(d: dict, prefix: str = "") -> dict:
     return out
 
 
+def _with_defaults(config: dict) -> dict:
+    """A saved config with the fields added to jaxvo since it was written set to their defaults
+    (so a run made before a new field existed still resumes); unreadable ones are left as saved."""
+    try:
+        return to_dict(from_dict(config))
+    except (KeyError, TypeError):
+        return config
+
+
 def differences(saved: dict, requested: dict, ignore=RESUMABLE_FIELDS) -> list[str]:
     """`field: saved -> requested` lines for every differing field of two records' configs+data."""
-    a = _flat({"config": saved.get("config", {}), "data": saved.get("data", {})})
+    a = _flat({"config": _with_defaults(saved.get("config", {})), "data": saved.get("data", {})})
     b = _flat({"config": requested.get("config", {}), "data": requested.get("data", {})})
     skip = {f"config.{f}" for f in ignore}
     keys = sorted((set(a) | set(b)) - skip)

@@ -141,3 +141,12 @@ def test_record_roundtrip_and_differences():
     diff = checkpoint.differences(a, c)
     assert any(d.startswith("meta.first_order") for d in diff) and any(d.startswith("data.seqs") for d in diff)
     assert from_dict(json.loads(json.dumps(to_dict(_cfg(5))))) == _cfg(5)
+
+
+def test_a_run_recorded_before_a_new_field_existed_still_matches():
+    new = checkpoint.record(_cfg(5), {"root": "x", "seqs": ["00"]})
+    old = json.loads(json.dumps(new))
+    del old["config"]["model"]["norm_eps"]  # as if written before the field was added (default value)
+    assert checkpoint.differences(old, new) == []
+    changed = checkpoint.record(_cfg(5, ["model.norm_eps=0.1"]), {"root": "x", "seqs": ["00"]})
+    assert [d.split(":")[0] for d in checkpoint.differences(old, changed)] == ["model.norm_eps"]
