@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import platform
 import sys
 import time
@@ -195,24 +196,43 @@ def markdown(summary: Sequence[dict]) -> str:
     return "\n".join(lines)
 
 
+def _cpu_model() -> str:
+    """The CPU's model name (Linux /proc/cpuinfo), else `platform.processor()`."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def environment() -> dict:
     """Machine and versions for the record."""
     import jax
 
     import jaxvo
 
-    return {"machine": platform.machine(), "processor": platform.processor(), "python": platform.python_version(),
+    return {"machine": platform.machine(), "processor": _cpu_model(), "cpus": os.cpu_count(),
+            "python": platform.python_version(),
             "platform": platform.platform(), "device": str(jax.devices()[0].device_kind),
             "jax": jax.__version__, "jaxvo": jaxvo.__version__, "numpy": np.__version__}
 
 
 def write_tables(out_dir, name: str, title: str, summary: Sequence[dict], records: Sequence[dict], *,
-                 configs: dict, seeds: Sequence[int], notes: str = "", wall_s: float | None = None) -> tuple[Path, Path]:
-    """Writes `out_dir/<name>.json` (everything) and `out_dir/<name>.md` (the table + provenance)."""
+                 configs: dict, seeds: Sequence[int], notes: str = "", wall_s: float | None = None,
+                 command: str | None = None) -> tuple[Path, Path]:
+    """Writes `out_dir/<name>.json` (everything) and `out_dir/<name>.md` (the table + provenance).
+
+    `command` defaults to this process's command line, the script named relative to the
+    working directory's repository (e.g. `python experiments/table1_outdoor.py --seeds 0,1,2`).
+    """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     env = environment()
-    command = " ".join(["python" if a.endswith("python") else a for a in [Path(sys.executable).name, *sys.argv]])
+    if command is None:
+        script = _script(sys.argv[0])
+        command = " ".join(([] if script == "jaxvo" else ["python"]) + [script, *sys.argv[1:]])
     doc = {"name": name, "title": title, "command": command, "seeds": list(seeds), "configs": configs,
            "environment": env, "wall_s": wall_s, "summary": list(summary), "runs": list(records),
            "notes": notes, "written": time.strftime("%Y-%m-%d %H:%M:%S")}
@@ -224,13 +244,24 @@ def write_tables(out_dir, name: str, title: str, summary: Sequence[dict], record
           f"Mean ± standard deviation over seeds {', '.join(map(str, seeds))} (pretraining seeds)"
           f"; alignment: {', '.join(aligns)}; protocol: {'; '.join(protocols)}.",
           "fps: frames per second of adaptation (forward, loss, backward, update), compile excluded, "
-          f"mean over targets. Machine: {env['processor'] or env['machine']}, {env['device']}, jax {env['jax']}."
+          f"mean over targets. Machine: {env['processor']} ({env['cpus']} cores), {env['device']}, jax {env['jax']}."
           + (f" Wall time {wall_s / 60:.1f} min." if wall_s else ""),
           "", f"Command: `{command}`"]
     if notes:
         md += ["", notes]
     mpath.write_text("\n".join(md) + "\n")
     return jpath, mpath
+
+
+def _script(argv0: str) -> str:
+    """`argv[0]` relative to the enclosing git checkout (or as given)."""
+    p = Path(argv0).resolve()
+    if p.name == "jaxvo":  # the console script
+        return "jaxvo"
+    for parent in p.parents:
+        if (parent / ".git").exists():
+            return str(p.relative_to(parent))
+    return argv0
 
 
 def plot_rows(path, rows: Sequence[Row], records: Sequence[dict], target: Target, seed: int, *, title: str) -> Path:
