@@ -35,6 +35,7 @@ class Setup:
     config: str
     seeds: tuple[int, ...]
     progress: bool
+    collect: bool = False
 
     @property
     def size(self) -> tuple[int, int]:
@@ -67,18 +68,21 @@ def setup(doc: str, seeds: str = "0,1,2") -> Setup:
     p.add_argument("--seeds", default=seeds, help=f"pretraining seeds (default {seeds})")
     p.add_argument("--config", default="mini", help="base config: mini (default, CPU), paper (GPU), cpu, or a file")
     p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--collect", action="store_true",
+                   help="pretrain and adapt nothing: tabulate the runs already on disk (missing ones are left out)")
     a = p.parse_args()
-    return Setup(a.config, tuple(int(s) for s in a.seeds.split(",")), not a.no_progress)
+    return Setup(a.config, tuple(int(s) for s in a.seeds.split(",")), not a.no_progress, a.collect)
 
 
 def run(s: Setup, name: str, title: str, rows: list[compare.Row], targets: list[compare.Target],
         models: list[str], *, notes: str = "") -> list[dict]:
     """Pretrains `models` for the seeds, runs the table, writes results; returns the summary."""
     t0 = time.perf_counter()
-    for seed in s.seeds:
-        for model in models:
-            zoo.pretrain_model(model, seed, base=s.config, progress=s.progress)
-    records = compare.run_rows(rows, targets, s.seeds, s.out / name, progress=s.progress)
+    if not s.collect:
+        for seed in s.seeds:
+            for model in models:
+                zoo.pretrain_model(model, seed, base=s.config, progress=s.progress)
+    records = compare.run_rows(rows, targets, s.seeds, s.out / name, progress=s.progress, run_missing=not s.collect)
     summary = compare.summarise(rows, records)
     configs = {m: model_record(m, s.config) for m in models}
     frames = zoo.source_frames(s.config) or "the preset's"

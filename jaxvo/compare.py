@@ -84,12 +84,13 @@ class _Steps:
 
 
 def run_rows(rows: Sequence[Row], targets: Sequence[Target], seeds: Sequence[int], out_dir, *,
-             progress: bool = True, log: Callable[[str], None] = print) -> list[dict]:
+             progress: bool = True, log: Callable[[str], None] = print, run_missing: bool = True) -> list[dict]:
     """Adapts every row on every target for every seed; returns one record per run.
 
     Each run writes `out_dir/<row>/s<seed>/<preset>_<seq>/` (poses_kitti.txt, poses_tum.txt,
     metrics.json). A run whose metrics.json already exists is read back instead of rerun, so an
-    interrupted table resumes where it stopped.
+    interrupted table resumes where it stopped; with `run_missing=False` only those are read
+    (the table of what has finished).
 
     Returns:
         records `{label, seed, target, kind, online, meta_grad, fps, step_ms, compile_s, <headline
@@ -112,6 +113,8 @@ def run_rows(rows: Sequence[Row], targets: Sequence[Target], seeds: Sequence[int
                 done = run_dir / "metrics.json"
                 if done.is_file():
                     m = json.loads(done.read_text())
+                elif not run_missing:
+                    continue
                 else:
                     if pre is None:
                         pre = load_pretrained(row.ckpt(seed))
@@ -168,10 +171,11 @@ def summarise(rows: Sequence[Row], records: Sequence[dict]) -> list[dict]:
     return out
 
 
-def _cell(s: dict, digits: int) -> str:
-    if s["mean"] is None:
+def _cell(s: dict | None, digits: int, n_max: int = 1) -> str:
+    if s is None or s["mean"] is None:
         return "n/a"
-    return f"{s['mean']:.{digits}f} ± {s['std']:.{digits}f}" if s["n"] > 1 else f"{s['mean']:.{digits}f}"
+    text = f"{s['mean']:.{digits}f} ± {s['std']:.{digits}f}" if s["n"] > 1 else f"{s['mean']:.{digits}f}"
+    return text + (f" (n={s['n']})" if s["n"] < n_max else "")
 
 
 _UNITS = {"t_err": ("t_err %", 2), "r_err": ("r_err °/100m", 2), "rpe_trans_rmse": ("RPE m/s", 4),
@@ -179,32 +183,29 @@ _UNITS = {"t_err": ("t_err %", 2), "r_err": ("r_err °/100m", 2), "rpe_trans_rms
 
 
 def markdown(summary: Sequence[dict]) -> str:
-    """The summary as a Markdown table: descriptive columns, then metric columns per target."""
+    """The summary as a Markdown table: descriptive columns, then metric columns per target.
+
+    Cells are mean ± std over seeds; a cell over fewer seeds than the table's most says `(n=k)`;
+    a row without a finished run on a target says `n/a`.
+    """
     if not summary:
         return ""
     desc = list(summary[0]["columns"])
-    targets = list(summary[0]["targets"])
-    metric_cols = [(t, k) for t in targets for k in summary[0]["targets"][t] if k not in ("fps", "seeds")]
+    metric_cols = []
+    for s in summary:
+        for t, cell in s["targets"].items():
+            metric_cols += [(t, k) for k in cell if k not in ("fps", "seeds") and (t, k) not in metric_cols]
+    n_max = max((c["n"] for s in summary for cell in s["targets"].values() for k, c in cell.items() if k != "seeds"),
+                default=1)
     head = ["row", *desc] + [f"{t} {_UNITS[k][0]}" for t, k in metric_cols] + ["fps"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for s in summary:
         cells = [s["label"], *(s["columns"].get(c, "") for c in desc)]
-        cells += [_cell(s["targets"][t][k], _UNITS[k][1]) for t, k in metric_cols]
-        fps = mean_spread([s["targets"][t]["fps"]["mean"] for t in targets])
+        cells += [_cell(s["targets"].get(t, {}).get(k), _UNITS[k][1], n_max) for t, k in metric_cols]
+        fps = mean_spread([c["fps"]["mean"] for c in s["targets"].values()])
         cells.append(_cell({**fps, "n": 1}, 1))
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
-
-
-def _cpu_model() -> str:
-    """The CPU's model name (Linux /proc/cpuinfo), else `platform.processor()`."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def environment() -> dict:
@@ -217,6 +218,17 @@ def environment() -> dict:
             "python": platform.python_version(),
             "platform": platform.platform(), "device": str(jax.devices()[0].device_kind),
             "jax": jax.__version__, "jaxvo": jaxvo.__version__, "numpy": np.__version__}
+
+
+def _cpu_model() -> str:
+    """The CPU's model name (Linux /proc/cpuinfo), else `platform.processor()`."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
 
 
 def write_tables(out_dir, name: str, title: str, summary: Sequence[dict], records: Sequence[dict], *,
