@@ -90,10 +90,11 @@ def run(s: Setup, name: str, title: str, rows: list[compare.Row], targets: list[
         f"Models: the `{s.config}` config pretrained by experiments/zoo.py on {frames}-frame synthetic "
         f"source sequences 00-08; targets: {', '.join(t.name for t in targets)}, {targets[0].frames} "
         "frames each, unseen in pretraining.")
-    compare.write_tables(s.results, name, title, summary, records, configs=configs, seeds=s.seeds, notes=notes,
+    seeds = sorted({r["seed"] for r in records}) or list(s.seeds)  # the seeds that have finished runs
+    compare.write_tables(s.results, name, title, summary, records, configs=configs, seeds=seeds, notes=notes,
                          wall_s=time.perf_counter() - t0)
-    compare.plot_rows(s.results / f"{name}.png", rows, records, targets[0], s.seeds[0],
-                      title=f"{title}: {targets[0].name}, seed {s.seeds[0]}")
+    compare.plot_rows(s.results / f"{name}.png", rows, records, targets[0], seeds[0],
+                      title=f"{title}: {targets[0].name}, seed {seeds[0]}")
     print(compare.markdown(summary))
     print(f"wrote {s.results / name}.md, .json, .png")
     return summary
