@@ -41,7 +41,8 @@ def register(subparsers) -> None:
                    help="KITTI sequence directory or id (with --data), TUM sequence directory, "
                    "image folder or video file")
     p.add_argument("--data", default=None, metavar="ROOT", help="dataset root for sequence ids")
-    p.add_argument("--ckpt", required=True, metavar="RUN_DIR", help="run directory of `jaxvo pretrain`")
+    p.add_argument("--ckpt", required=True, metavar="RUN_DIR|FILE.npz",
+                   help="run directory of `jaxvo pretrain`, or an exported .npz model (e.g. the shipped jaxvo/pretrained/*.npz)")
     p.add_argument("--online", choices=MODES, default=None,
                    help="none (frozen), naive (Eq. 2) or meta (Eq. 3; default: the run's adapt.online)")
     p.add_argument("--meta-grad", choices=("exact", "first-order"), default=None,
