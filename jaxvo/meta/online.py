@@ -43,7 +43,7 @@ import functools
 import os
 import resource
 import time
-import uuid
+import itertools
 from pathlib import Path
 from typing import Any, Callable, NamedTuple
 
@@ -59,6 +59,7 @@ from jaxvo.meta.objective import meta_value_and_grad, naive_value_and_grad
 from jaxvo.meta.task import StreamState, initial_state, task_loss
 
 MODES = ("none", "naive", "meta")
+_STEP_IDS = itertools.count()  # numbers the steps `make_step` builds in this process
 
 
 class OnlineState(NamedTuple):
@@ -210,8 +211,10 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
                                  alpha=cfg.meta.inner_lr, first_order=bool(first_order))
     functools.update_wrapper(body, body.func)
     # chex counts traces per (definition stack, source, name): a unique name makes the count
-    # per step object, so several steps (modes, configs) may live in one process.
-    body.__name__ = f"{body.func.__name__}[{online}{'/first-order' if first_order else ''}/{uuid.uuid4().hex[:8]}]"
+    # per step object, so several steps (modes, configs) may live in one process. A counter, not
+    # a random id: the name reaches the compiled module's name, which the persistent compilation
+    # cache keys on, so the same run in a new process must produce the same names.
+    body.__name__ = f"{body.func.__name__}[{online}{'/first-order' if first_order else ''}/{next(_STEP_IDS)}]"
     return jax.jit(chex.assert_max_traces(body, n=1), donate_argnums=0)
 
 
