@@ -2,22 +2,37 @@
 accuracy after adaptation on town_sunny 09, 10 and fps.
 
     python experiments/meta_gradients.py --seeds 0
+    python experiments/meta_gradients.py --seeds 0 --pretrained first-order   # skip exact pretraining
 """
+
+import os
+import sys
 
 import common
 
 from jaxvo.compare import Row
 
+PRETRAINED = {"first-order": "meta", "exact": "meta_exact"}
+
 
 def main() -> None:
+    # --pretrained first-order|exact|both: which pretrainings to include (exact costs the most).
+    which = "both"
+    if "--pretrained" in sys.argv:
+        i = sys.argv.index("--pretrained")
+        which = sys.argv[i + 1]
+        del sys.argv[i:i + 2]
+    if which not in ("both", *PRETRAINED):
+        raise SystemExit(f"{os.path.basename(__file__)}: --pretrained {which!r}: expected first-order, exact or both")
     s = common.setup(__doc__, seeds="0")
+    pres = list(PRETRAINED) if which == "both" else [which]
     rows = []
-    for pre, model in (("first-order", "meta"), ("exact", "meta_exact")):
+    for pre in pres:
         for run_grad, fo in (("first-order", True), ("exact", False)):
-            rows.append(Row(f"pretrain {pre}, online {run_grad}", s.ckpt(model), "meta", first_order=fo,
+            rows.append(Row(f"pretrain {pre}, online {run_grad}", s.ckpt(PRETRAINED[pre]), "meta", first_order=fo,
                             columns=(("pretrain", pre), ("online", run_grad))))
     common.run(s, "meta_gradients", "Exact vs first-order meta-gradients (miniature): town_sunny -> unseen 09, 10",
-               rows, s.kitti_targets("town_sunny"), ["meta", "meta_exact"])
+               rows, s.kitti_targets("town_sunny"), [PRETRAINED[p] for p in pres])
 
 
 if __name__ == "__main__":
