@@ -33,7 +33,7 @@ def _inner_update(params, state, d_i, alpha, task_kw):
 
 @functools.partial(jax.custom_vjp, nondiff_argnums=(4,))
 def _inner_update_hvp(params, state, d_i, alpha, task_kw):
-    """`_inner_update` whose derivative uses forward-over-reverse Hessian-vector products.
+    """`_inner_update` whose derivative uses reverse-over-forward Hessian-vector products.
 
     Mathematically the same derivative as differentiating `_inner_update` directly
     (`d theta' / d theta = I - alpha H`, H symmetric), but a different program: on XLA:CPU
@@ -52,11 +52,18 @@ def _inner_update_bwd(task_kw, res, cts):
     params, state, d_i, alpha = res
     ct_adapted, ct_inner = cts
     loss_fn = lambda p: task_loss(p, state, d_i, **dict(task_kw))
-    grad_fn = lambda p: jax.grad(lambda q: loss_fn(q)[0])(p)
-    hvp = jax.jvp(grad_fn, (params,), (ct_adapted,))[1]  # H u, forward over reverse
-    _, vjp = jax.vjp(loss_fn, params)  # the inner loss and aux (state, poses, ...) as outputs
-    (ct_direct,) = vjp(ct_inner)
-    ct_params = jax.tree.map(lambda u, h, c: u - alpha * h + c, ct_adapted, hvp, ct_direct)
+
+    def slope_and_outputs(p):
+        """`(<grad L(p), u>, (L(p), aux(p)))`: the loss's slope along `u` (forward mode), and its outputs."""
+        outputs, (slope, _) = jax.jvp(loss_fn, (p,), (ct_adapted,))
+        return slope, outputs
+
+    # One reverse pass over the forward-mode program gives both terms: the gradient of the
+    # slope is H u, the outputs' cotangents give the direct term J^T ct_inner (the inner loss
+    # and aux: state, poses, ...). Reverse over forward; reverse over reverse is miscompiled.
+    _, vjp = jax.vjp(slope_and_outputs, params)
+    (second_order_and_direct,) = vjp((-alpha * jnp.ones_like(ct_inner[0]), ct_inner))
+    ct_params = jax.tree.map(lambda u, h: u + h, ct_adapted, second_order_and_direct)
     zeros = lambda t: jax.tree.map(jnp.zeros_like, t)
     return ct_params, zeros(state), zeros(d_i), jnp.zeros_like(alpha)
 
