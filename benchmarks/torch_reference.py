@@ -31,7 +31,7 @@ What differs from jaxvo on purpose: tensors are NCHW (channels_last memory forma
 gather-based `bilinear_sample`); the image pyramid uses `F.interpolate(antialias=True)`, equal to
 `jax.image.resize(..., 'linear')` to ~2e-7; LayerNorm's affine step is folded into one
 `addcmul`; the exact meta-gradient is plain nested differentiation (jaxvo uses
-forward-over-reverse Hessian-vector products in a custom VJP, the same derivative); the
+reverse-over-forward Hessian-vector products in a custom VJP, the same derivative); the
 first-order step evaluates the inner gradient at detached parameters (jaxvo stops the gradient
 after computing it: the same value, without recording the inner backward for the outer one);
 the batch-mean `observed` statistics that jaxvo returns as aux are not computed (unused by the

@@ -89,7 +89,7 @@ def _dot(a, b):
     # The full network is the case that XLA:CPU (jax 0.10.2) miscompiled when the exact
     # meta-gradient was taken reverse-over-reverse (1 % off finite differences, while the same
     # jaxpr run op by op was right); meta_loss now differentiates the inner update with
-    # forward-over-reverse Hessian-vector products, and this case is the regression test.
+    # reverse-over-forward Hessian-vector products, and this case is the regression test.
     "full",
 ])
 def test_exact_meta_gradient_matches_central_finite_differences(variant):
