@@ -17,7 +17,6 @@ tree structure, shapes and dtypes of a checkpoint are checked against the config
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -25,6 +24,7 @@ import jax
 import orbax.checkpoint as ocp
 
 import jaxvo
+from jaxvo.atomic import write_atomic
 from jaxvo.config import Config, from_dict, to_dict
 from jaxvo.train import state as state_lib
 from jaxvo.train.state import TrainState
@@ -41,10 +41,7 @@ def record(cfg: Config, data: dict | None = None) -> dict:
 
 def write_record(run_dir, rec: dict) -> None:
     """Writes `RUN_DIR/config.json` atomically (temporary file, then rename)."""
-    path = Path(run_dir) / CONFIG_FILE
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(rec, indent=2, sort_keys=True) + "\n")
-    os.replace(tmp, path)
+    write_atomic(Path(run_dir) / CONFIG_FILE, json.dumps(rec, indent=2, sort_keys=True) + "\n")
 
 
 def read_record(run_dir) -> dict | None:

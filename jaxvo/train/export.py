@@ -15,13 +15,13 @@ from __future__ import annotations
 
 import io
 import json
-import os
 from pathlib import Path
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxvo.atomic import write_atomic
 from jaxvo.config import from_dict
 from jaxvo.train import state as state_lib
 
@@ -46,10 +46,7 @@ def save(path, pre, record: dict) -> Path:
     meta = json.dumps({**record, "step": int(pre.step)}, sort_keys=True)
     buf = io.BytesIO()
     np.savez_compressed(buf, **arrays, **{RECORD: np.frombuffer(meta.encode(), np.uint8)})
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_bytes(buf.getvalue())
-    os.replace(tmp, path)
-    return path
+    return write_atomic(path, buf.getvalue())
 
 
 def load(path):
