@@ -11,7 +11,7 @@ import common
 
 from jaxvo.compare import Row
 
-ALPHAS = ("1e-4", "1e-3", "1e-2")
+ALPHAS = ("1e-4", "1e-3", "1e-2", "1e-1", "1")
 
 
 def main() -> None:
