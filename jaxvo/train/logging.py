@@ -2,7 +2,9 @@
 
 `RUN_DIR/metrics.jsonl` gets one JSON object per logged step (`step`, `loss`, ..., and
 `steps_per_s` since the first logged step of this process, so without compilation), appended
-and flushed as it goes, so a resumed run continues the same file.
+and flushed as it goes, so a resumed run continues the same file: on resuming from step `start`
+the rows after `start` (steps the interrupted process ran past its last checkpoint, which the
+resumed run redoes) and a line cut short by a crash are dropped first.
 """
 
 from __future__ import annotations
@@ -14,6 +16,8 @@ from pathlib import Path
 
 from tqdm.auto import tqdm
 
+from jaxvo.atomic import write_atomic
+
 METRICS_FILE = "metrics.jsonl"
 
 
@@ -22,11 +26,29 @@ def _plain(v):
     return None if isinstance(v, float) and not math.isfinite(v) else v
 
 
+def _truncate_after(path: Path, step: int) -> None:
+    """Keeps the rows of `path` up to `step` that parse (atomically rewritten, only if needed)."""
+    lines = path.read_text().splitlines()
+    keep = []
+    for line in lines:
+        try:
+            row = json.loads(line)
+        except json.JSONDecodeError:
+            continue  # a line cut short by a crash
+        if isinstance(row, dict) and row.get("step", 0) <= step:
+            keep.append(line)
+    if len(keep) != len(lines):
+        write_atomic(path, "".join(line + "\n" for line in keep))
+
+
 class Progress:
     """Metrics log plus progress bar (step, loss, steps/s, ETA) for steps `start .. total`."""
 
     def __init__(self, run_dir, *, start: int, total: int, show: bool = True, write: bool = True):
-        self.file = open(Path(run_dir) / METRICS_FILE, "a") if write else None
+        path = Path(run_dir) / METRICS_FILE
+        if write and path.exists():
+            _truncate_after(path, start)
+        self.file = open(path, "a") if write else None
         self.bar = tqdm(total=total, initial=start, desc="pretrain", unit="step", disable=not show,
                         dynamic_ncols=True)
         self.last = start
