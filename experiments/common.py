@@ -36,6 +36,7 @@ class Setup:
     seeds: tuple[int, ...]
     progress: bool
     collect: bool = False
+    options: argparse.Namespace | None = None  # every parsed option, the script's own included
 
     @property
     def size(self) -> tuple[int, int]:
@@ -62,16 +63,19 @@ class Setup:
         return [compare.Target(preset, s, self.frames, self.size) for s in seqs]
 
 
-def setup(doc: str, seeds: str = "0,1,2") -> Setup:
-    """Parses `--seeds`, `--config`, `--no-progress`."""
+def setup(doc: str, seeds: str = "0,1,2", add_arguments=None) -> Setup:
+    """Parses `--seeds`, `--config`, `--no-progress`, `--collect`, and the script's own options
+    (`add_arguments(parser)`; their values in `Setup.options`)."""
     p = argparse.ArgumentParser(description=doc.splitlines()[0])
     p.add_argument("--seeds", default=seeds, help=f"pretraining seeds (default {seeds})")
     p.add_argument("--config", default="mini", help="base config: mini (default, CPU), paper (GPU), cpu, or a file")
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--collect", action="store_true",
                    help="pretrain and adapt nothing: tabulate the runs already on disk (missing ones are left out)")
+    if add_arguments is not None:
+        add_arguments(p)
     a = p.parse_args()
-    return Setup(a.config, tuple(int(s) for s in a.seeds.split(",")), not a.no_progress, a.collect)
+    return Setup(a.config, tuple(int(s) for s in a.seeds.split(",")), not a.no_progress, a.collect, a)
 
 
 def run(s: Setup, name: str, title: str, rows: list[compare.Row], targets: list[compare.Target],

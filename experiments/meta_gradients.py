@@ -5,9 +5,6 @@ accuracy after adaptation on town_sunny 09, 10 and fps.
     python experiments/meta_gradients.py --seeds 0 --pretrained first-order   # skip exact pretraining
 """
 
-import os
-import sys
-
 import common
 
 from jaxvo.compare import Row
@@ -16,15 +13,10 @@ PRETRAINED = {"first-order": "meta", "exact": "meta_exact"}
 
 
 def main() -> None:
-    # --pretrained first-order|exact|both: which pretrainings to include (exact costs the most).
-    which = "both"
-    if "--pretrained" in sys.argv:
-        i = sys.argv.index("--pretrained")
-        which = sys.argv[i + 1]
-        del sys.argv[i:i + 2]
-    if which not in ("both", *PRETRAINED):
-        raise SystemExit(f"{os.path.basename(__file__)}: --pretrained {which!r}: expected first-order, exact or both")
-    s = common.setup(__doc__, seeds="0")
+    s = common.setup(__doc__, seeds="0", add_arguments=lambda p: p.add_argument(
+        "--pretrained", choices=("both", *PRETRAINED), default="both",
+        help="which pretrainings to include (default both; exact pretraining costs the most)"))
+    which = s.options.pretrained
     pres = list(PRETRAINED) if which == "both" else [which]
     rows = []
     for pre in pres:

@@ -40,10 +40,10 @@ is donated, and poses leave the device each step as NumPy, so memory stays flat.
 from __future__ import annotations
 
 import functools
+import itertools
 import os
 import resource
 import time
-import itertools
 from pathlib import Path
 from typing import Any, Callable, NamedTuple
 
