@@ -19,6 +19,7 @@ _COMMANDS = {
     "pretrain": ("jaxvo.commands.pretrain", "meta-pretrain the VO network"),
     "adapt": ("jaxvo.commands.adapt", "run a model on a sequence while it adapts online"),
     "eval": ("jaxvo.commands.eval", "evaluate a trajectory against ground truth"),
+    "depth": ("jaxvo.commands.depth", "predict depth maps of images with a pretrained model"),
 }
 
 
