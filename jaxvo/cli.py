@@ -18,6 +18,7 @@ _COMMANDS = {
     "synth": ("jaxvo.commands.synth", "render a synthetic sequence in KITTI or TUM layout"),
     "pretrain": ("jaxvo.commands.pretrain", "meta-pretrain the VO network"),
     "adapt": ("jaxvo.commands.adapt", "run a model on a sequence while it adapts online"),
+    "baseline": ("jaxvo.commands.baseline", "classical monocular VO (KLT + essential matrix) on a sequence"),
     "eval": ("jaxvo.commands.eval", "evaluate a trajectory against ground truth"),
     "depth": ("jaxvo.commands.depth", "predict depth maps of images with a pretrained model"),
 }
