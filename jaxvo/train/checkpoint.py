@@ -164,7 +164,8 @@ def load_pretrained(run_dir, *, step: int | None = None, sharding=None) -> Pretr
 
     Args:
         run_dir: a run directory written by `jaxvo pretrain`, or a `.npz` model file written by
-            `jaxvo.train.export.save` (then `step` is ignored).
+            `jaxvo.train.export.save` (then `step` is ignored; any file is read as one, so a
+            damaged or misnamed file gets the model file's errors).
         step: checkpoint step; None for the latest.
         sharding: sharding of the restored arrays (default: the first device).
 
@@ -173,7 +174,7 @@ def load_pretrained(run_dir, *, step: int | None = None, sharding=None) -> Pretr
         ValueError: the run's config cannot be read by this jaxvo or does not match its checkpoint.
     """
     run_dir = Path(run_dir)
-    if run_dir.suffix == ".npz":
+    if run_dir.suffix == ".npz" or run_dir.is_file():  # a file is never a run directory
         from jaxvo.train import export
 
         return export.load(run_dir)[0]
