@@ -62,6 +62,16 @@ class Setup:
     def kitti_targets(self, preset: str, seqs=("09", "10")) -> list[compare.Target]:
         return [compare.Target(preset, s, self.frames, self.size) for s in seqs]
 
+    def classical_rows(self, targets: list[compare.Target], native: tuple[int, int] | None) -> list[compare.Row]:
+        """The classical baseline (`jaxvo baseline`) on the learned rows' images, and on the
+        targets rendered at `native` px when that differs (the baseline may use full resolution)."""
+        h, w = targets[0].size
+        rows = [compare.baseline_row(f"classical (KLT + E), {h}x{w}", columns=(("online", "-"),))]
+        if native is not None and tuple(native) != (h, w):
+            rows.append(compare.baseline_row(f"classical (KLT + E), {native[0]}x{native[1]}", size=tuple(native),
+                                             columns=(("online", "-"),)))
+        return rows
+
 
 def setup(doc: str, seeds: str = "0,1,2", add_arguments=None) -> Setup:
     """Parses `--seeds`, `--config`, `--no-progress`, `--collect`, and the script's own options

@@ -10,6 +10,7 @@ without both) and the standard-pretrained backbone frozen and with naive online 
 import common
 
 from jaxvo.compare import Row
+from jaxvo.data.synth import presets
 
 FA_OFF = ("meta.feature_align=False",)
 
@@ -27,8 +28,10 @@ def main() -> None:
         Row("meta, no LSTM", s.ckpt("meta_nolstm"), "meta", columns=c("meta", "meta", "-", "yes")),
         Row("meta (ours)", s.ckpt("meta"), "meta", columns=c("meta", "meta", "yes", "yes")),
     ]
+    targets = s.kitti_targets("town_sunny")
+    rows += s.classical_rows(targets, presets.get("town_sunny").size)
     common.run(s, "table1_outdoor", "Tables 1 and 5 (miniature): town_sunny 00-08 -> unseen 09, 10", rows,
-               s.kitti_targets("town_sunny"), ["meta", "standard", "meta_nolstm"])
+               targets, ["meta", "standard", "meta_nolstm"])
 
 
 if __name__ == "__main__":

@@ -7,14 +7,17 @@ photographic town (town_photo 09, 10: textures, vignetting, noise, other intrins
 import common
 
 from jaxvo.compare import Row
+from jaxvo.data.synth import presets
 
 
 def main() -> None:
     s = common.setup(__doc__)
     rows = [Row(f"virtual_flat -> {label}", s.ckpt("meta_virtual"), mode, columns=(("online", mode),))
             for label, mode in (("frozen", "none"), ("naive online", "naive"), ("meta online", "meta"))]
+    targets = s.kitti_targets("town_photo")
+    rows += s.classical_rows(targets, presets.get("town_photo").size)
     common.run(s, "table3_domain_gap", "Table 3 (miniature): virtual_flat 00-08 -> town_photo 09, 10", rows,
-               s.kitti_targets("town_photo"), ["meta_virtual"])
+               targets, ["meta_virtual"])
 
 
 if __name__ == "__main__":

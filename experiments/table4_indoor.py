@@ -7,6 +7,7 @@
 import common
 
 from jaxvo.compare import Row, Target
+from jaxvo.data.synth import presets
 
 FRAMES = 300  # 10 s at 30 Hz
 RENDER = (96, 128)  # mini: rendered at 4:3, resized to the model's 32x96 by the loader (paper: 240x320)
@@ -18,6 +19,7 @@ def main() -> None:
             for label, mode in (("frozen", "none"), ("naive online", "naive"), ("meta online", "meta"))]
     render = RENDER if s.config == "mini" else (240, 320)
     targets = [Target("room_handheld", q, FRAMES, render) for q in ("00", "01")]
+    rows += s.classical_rows(targets, presets.get("room_handheld").size)
     common.run(s, "table4_indoor", "Table 4 (miniature): town_sunny 00-08 -> room_handheld 00, 01 (TUM)", rows,
                targets, ["meta"],
                notes="Indoor frames are rendered at 96x128 (4:3) and resized to the model's 32x96, as "

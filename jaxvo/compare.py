@@ -4,7 +4,10 @@ The harness of `jaxvo demo` and the scripts in `experiments/`. A `Row` names a p
 (one checkpoint per seed), an online mode (`none`, `naive`, `meta`, exact or first-order) and
 run-time overrides (e.g. `meta.feature_align=False`); `run_rows` adapts each row on each target
 sequence with `jaxvo.meta.online.adapt_sequence` (poses written as they are estimated, the
-benchmark protocol of the sequence applied), compiling each distinct step once per process;
+benchmark protocol of the sequence applied), compiling each distinct step once per process.
+A classical row (`baseline_row`, online mode `classical`) runs `jaxvo.classical.run_baseline`
+instead: no checkpoint, deterministic, so once per target (under the first seed), on the
+target rendered at the row's `size` (default: the target's own images) at native resolution;
 `summarise` reduces the runs to mean, spread and count over seeds; `write_tables` writes the
 table as JSON and Markdown with the command, configs, seeds, machine and versions.
 """
@@ -34,14 +37,26 @@ class Row:
         first_order: meta only: first-order meta-gradient (None: the checkpoint's config).
         overrides: run-time `meta.*` / `adapt.*` overrides, e.g. `("meta.feature_align=False",)`.
         columns: extra descriptive columns for the table (e.g. {"pretrain": "meta", "LSTM": "yes"}).
+        size: classical rows only: (H, W) px to render the synthetic target at and process at
+            (None: the target's own size).
     """
 
     label: str
-    ckpt: Callable[[int], str | Path]
+    ckpt: Callable[[int], str | Path] | None
     online: str
     first_order: bool | None = None
     overrides: tuple[str, ...] = ()
     columns: tuple[tuple[str, str], ...] = ()
+    size: tuple[int, int] | None = None
+
+
+CLASSICAL = "classical"  # the online mode of a classical row
+
+
+def baseline_row(label: str = "classical (KLT + E)", *, size: tuple[int, int] | None = None,
+                 columns: tuple[tuple[str, str], ...] = ()) -> Row:
+    """A row of the classical monocular baseline (`jaxvo baseline`), at `size` or the target's."""
+    return Row(label, None, CLASSICAL, columns=columns, size=None if size is None else tuple(size))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -104,9 +119,12 @@ def run_rows(rows: Sequence[Row], targets: Sequence[Target], seeds: Sequence[int
     steps = _Steps()
     seqs = {t: t.open(progress=progress) for t in targets}
     records = []
-    total = len(rows) * len(targets) * len(seeds)
+    classical = sum(r.online == CLASSICAL for r in rows)
+    total = ((len(rows) - classical) * len(seeds) + classical) * len(targets)
     for seed in seeds:
         for row in rows:
+            if row.online == CLASSICAL and seed != seeds[0]:
+                continue  # deterministic: one run per target
             pre = None
             for target in targets:
                 run_dir = out_dir / _slug(row.label) / f"s{seed}" / f"{target.preset}_{target.seq}"
@@ -115,6 +133,9 @@ def run_rows(rows: Sequence[Row], targets: Sequence[Target], seeds: Sequence[int
                     m = json.loads(done.read_text())
                 elif not run_missing:
                     continue
+                elif row.online == CLASSICAL:
+                    log(f"[{len(records) + 1}/{total}] {row.label}, {target.name}")
+                    m = _run_classical(row, target, seqs, run_dir, progress)
                 else:
                     if pre is None:
                         pre = load_pretrained(row.ckpt(seed))
@@ -128,13 +149,22 @@ def run_rows(rows: Sequence[Row], targets: Sequence[Target], seeds: Sequence[int
                                        info={"ckpt": str(row.ckpt(seed)), "ckpt_step": pre.step,
                                              "overrides": list(row.overrides)})
                 rec = {"label": row.label, "seed": seed, "target": target.name, "kind": m["kind"],
-                       "online": m["online"], "meta_grad": m["meta_grad"], "fps": m["fps"],
-                       "step_ms": m["step_ms"], "compile_s": m["compile_s"], "align": m.get("align"),
+                       "online": m.get("online", CLASSICAL), "meta_grad": m.get("meta_grad"), "fps": m["fps"],
+                       "step_ms": m["step_ms"], "compile_s": m.get("compile_s", 0.0), "align": m.get("align"),
                        "protocol": m.get("protocol"), "dir": str(run_dir),
                        **{k: m[k] for k in headline_keys(m["kind"]) if k in m}}
                 records.append(rec)
                 log("      " + _brief(rec))
     return records
+
+
+def _run_classical(row: Row, target: Target, seqs: dict, run_dir: Path, progress: bool) -> dict:
+    """The classical baseline on `target` (rendered at `row.size` when given), native resolution."""
+    from jaxvo.classical import BaselineConfig, run_baseline
+
+    seq = seqs[target] if row.size is None else dataclasses.replace(target, size=row.size).open(progress=progress)
+    return run_baseline(seq, BaselineConfig(), out_dir=run_dir, progress=progress,
+                        info={"online": CLASSICAL, "rendered_size": list(seq.image_size)})
 
 
 def _brief(rec: dict) -> str:
@@ -259,6 +289,10 @@ def write_tables(out_dir, name: str, title: str, summary: Sequence[dict], record
           f"mean over targets. Machine: {env['processor']} ({env['cpus']} cores), {env['device']}, jax {env['jax']}."
           + (f" Wall time {wall_s / 60:.1f} min." if wall_s else ""),
           "", f"Command: `{command}`"]
+    if any(r.get("online") == CLASSICAL for r in records):
+        md += ["", "The classical row is `jaxvo baseline` (KLT tracks, essential matrix with MAGSAC++, "
+               "recoverPose; unit steps, so the scale alignment is its only scale): deterministic, one run "
+               "per target, at the resolution its label names; its fps include image loading."]
     if notes:
         md += ["", notes]
     mpath.write_text("\n".join(md) + "\n")
@@ -288,8 +322,8 @@ def plot_rows(path, rows: Sequence[Row], records: Sequence[dict], target: Target
     ests, results = {}, {}
     for row in rows:
         rec = next((r for r in records if r["label"] == row.label and r["seed"] == seed and r["target"] == target.name), None)
-        if rec is None:
-            continue
+        if rec is None or json.loads((Path(rec["dir"]) / "metrics.json").read_text()).get("eval_error"):
+            continue  # not run, or a trajectory that cannot be aligned (a classical row that never moved)
         if fmt == "tum":
             from jaxvo.eval import Trajectory
 

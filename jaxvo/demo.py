@@ -8,8 +8,10 @@
    overcast light, more noise), cached after the first run;
 3. runs online adaptation with `none` (frozen), `naive` (Eq. 2) and `meta` (Eq. 3) on each,
    writing the trajectories in KITTI and TUM formats as they are estimated;
+   and the classical baseline (`jaxvo baseline`: KLT + essential matrix) on the same images, or
+   on the same sequences rendered at `--baseline-size`;
 4. prints the table of t_err / r_err per mode (KITTI protocol, named alignment) and writes it as
-   JSON and Markdown, with a trajectory plot of the three modes against ground truth.
+   JSON and Markdown, with a trajectory plot of the rows against ground truth.
 """
 
 from __future__ import annotations
@@ -44,7 +46,7 @@ def _pretrain_here(out: Path, progress: bool) -> Path:
 
 def run_demo(out: Path, *, ckpt: str | Path | None = None, pretrain: bool = False, target: str = "town_fog",
              seqs: tuple[str, ...] = ("09", "10"), frames: int = 300, meta_grad: str | None = None,
-             progress: bool = True) -> dict:
+             baseline: bool = True, baseline_size: tuple[int, int] | None = None, progress: bool = True) -> dict:
     """Runs the demo into `out`; returns `{'summary', 'records', 'table', 'plot'}`.
 
     Args:
@@ -55,6 +57,9 @@ def run_demo(out: Path, *, ckpt: str | Path | None = None, pretrain: bool = Fals
         seqs: its sequence ids (unseen in pretraining: 00-08 are the source ids).
         frames: frames per target sequence.
         meta_grad: 'exact' or 'first-order' for `meta` (default: the model's config).
+        baseline: add the classical baseline's row.
+        baseline_size: (H, W) px to render the targets at for the baseline (default: the model's
+            images, so every row sees the same frames).
         progress: progress bars.
     """
     from jaxvo import compare
@@ -86,7 +91,12 @@ def run_demo(out: Path, *, ckpt: str | Path | None = None, pretrain: bool = Fals
               "meta": f"meta online (Eq. 3, {'first-order' if fo else 'exact'})"}
     rows = [compare.Row(labels[mode], lambda seed: ckpt, mode, first_order=first_order if mode == "meta" else None,
                         columns=(("online", mode),)) for mode in MODES]
-    print(f"[3/4] online adaptation: {', '.join(MODES)} (each step compiles once, then runs per frame)")
+    if baseline:
+        h, w = baseline_size or size
+        rows.append(compare.baseline_row(f"classical (KLT + E, {h}x{w})", size=baseline_size,
+                                         columns=(("online", "-"),)))
+    print(f"[3/4] online adaptation: {', '.join(MODES)} (each step compiles once, then runs per frame)"
+          + (f"; classical baseline at {h}x{w}" if baseline else ""))
     records = compare.run_rows(rows, targets, [0], out / "runs", progress=progress)
 
     print("[4/4] results")

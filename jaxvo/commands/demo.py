@@ -19,6 +19,9 @@ def register(subparsers) -> None:
     p.add_argument("--frames", type=int, default=300, help="frames per target sequence (default 300)")
     p.add_argument("--meta-grad", choices=("exact", "first-order"), default=None,
                    help="meta-gradient of the meta mode (default: the model's config)")
+    p.add_argument("--no-baseline", action="store_true", help="no classical baseline row")
+    p.add_argument("--baseline-size", default=None, metavar="HxW",
+                   help="render the targets at this size for the classical row (default: the model's images)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=run)
 
@@ -35,6 +38,12 @@ def run(args) -> int:
     if presets.get(args.target).layout != "kitti":
         raise ValueError(f"--target {args.target}: the demo evaluates KITTI-layout presets (e.g. town_fog, town_dusk, town_photo)")
     seqs = tuple(s.strip() for s in args.seqs.split(",") if s.strip())
+    size = None
+    if args.baseline_size is not None:
+        from jaxvo.commands.baseline import _size
+
+        size = _size([args.baseline_size])
     run_demo(args.out, ckpt=args.ckpt, pretrain=args.pretrain, target=args.target, seqs=seqs, frames=args.frames,
-             meta_grad=args.meta_grad, progress=not args.no_progress)
+             meta_grad=args.meta_grad, baseline=not args.no_baseline, baseline_size=size,
+             progress=not args.no_progress)
     return 0

@@ -1,5 +1,5 @@
 """`jaxvo demo` end to end with the shipped model, on a short unseen sequence (about 2 minutes:
-three online steps compile)."""
+three online steps compile; the classical row takes a second)."""
 
 import json
 
@@ -23,8 +23,9 @@ def test_demo_runs_the_three_modes(tmp_path, monkeypatch, capsys):
     assert cli.main(["demo", "--out", str(out), "--frames", "24", "--seqs", "09", "--no-progress"]) == 0
     text = capsys.readouterr().out
     assert "frozen (none)" in text and "naive online" in text and "meta online" in text
+    assert "classical (KLT + E, 32x96)" in text  # the baseline row, on the model's images
     doc = json.loads((out / "demo.json").read_text())
-    assert [s["online"] for s in doc["summary"]] == ["none", "naive", "meta"]
+    assert [s["online"] for s in doc["summary"]] == ["none", "naive", "meta", "classical"]
     for s in doc["summary"]:
         cell = s["targets"]["town_fog/09"]
         assert np.isfinite(cell["t_err"]["mean"]) and np.isfinite(cell["r_err"]["mean"]) and cell["fps"]["mean"] > 0
