@@ -157,6 +157,9 @@ def _build(args):
     cfg = config.load_config(args.config)
     sizes = {k: v for k, v in (("height", args.height), ("width", args.width), ("window", args.window)) if v}
     cfg = dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, **sizes))
+    # The PyTorch twin mirrors per-frame alignment, a carried ConvLSTM state and channel-mean
+    # L1 (the settings it was written against); jaxvo runs the same maths for the comparison.
+    cfg = config.override(cfg, ["meta.align=frame", "meta.lstm_state=stream", "loss.l1=mean"])
     m = cfg.model
 
     graphdef, params, stats = model.init(jax.random.PRNGKey(0), m)

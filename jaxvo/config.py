@@ -49,6 +49,8 @@ class LossConfig:
     lambda_r: float = 0.5  # edge-aware depth smoothness weight (paper: 0.5)
     lambda_m: float = 0.01  # mask regulariser weight (paper: 0.01)
     use_mask: bool = True  # MaskNet on/off
+    # Channels of |I_hat - I|_1: "sum" is the paper's L1 norm (section 4.4), "mean" SfMLearner's code.
+    l1: str = "sum"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -59,6 +61,13 @@ class MetaConfig:
     first_order: bool = False  # stop the gradient through the inner gradient (first-order MAML)
     feature_align: bool = True  # align LayerNorm statistics over time (paper: on)
     beta: float = 0.5  # F_i = (1 - beta) F_{i-1} + beta F_hat_i during adaptation (paper: 0.5)
+    # Unit of Eqs. 6-7: "window" updates F once per iteration i from F_hat_i pooled over D_i's
+    # frames (the paper's reading, section 4.3); "frame" blends per frame inside the window.
+    align: str = "window"
+    # ConvLSTM state: "window" starts every window D_i from zero, in pretraining and at run time
+    # ("the length N of convLSTM is the number of frames in D_i", section 4.2); "stream" carries
+    # it from window to window (pretraining hands D_i's state to D_{i+1} only).
+    lstm_state: str = "window"
     source_momentum: float = 0.99  # EMA momentum when collecting source statistics F_s in training
 
 
@@ -72,9 +81,14 @@ class TrainConfig:
     adam_b1: float = 0.9  # (paper: 0.9)
     adam_b2: float = 0.99  # (paper: 0.99)
     weight_decay: float = 4e-4  # (paper: 4e-4)
+    # "coupled": PyTorch Adam's weight_decay, L2 added to the gradient before the moments (the
+    # paper's); "decoupled": AdamW, decay applied to the weights after Adam, scaled by the rate.
+    weight_decay_mode: str = "coupled"
     batch_size: int = 4  # windows per step (paper: 4)
     steps: int = 20000  # (paper: 20,000)
-    stride: int = 1  # frames between D_i and D_{i+1}
+    # Frames between D_i and D_{i+1}; 0 means N - 1: consecutive windows share one frame and no
+    # pair, so every pair is used once ("disjoint"); 1 is a sliding window (overlap N - 1).
+    stride: int = 0
     checkpoint_every: int = 1000  # steps
     seed: int = 0
 
@@ -84,8 +98,12 @@ class AdaptConfig:
     """Online adaptation at run time (batch 1, section 5.1)."""
 
     online: str = "meta"  # "none" (frozen), "naive" (Eq. 2) or "meta" (Eq. 3)
-    lr: float = 1e-4  # outer step size at run time
-    stride: int = 1  # frames between consecutive windows
+    # The run-time update of theta: "sgd" is Eq. 2 / Eq. 3's plain step theta - lr * g (the
+    # paper's reading); "adam" is Adam at `lr` with the pretraining betas.
+    optimizer: str = "sgd"
+    lr: float = 1e-4  # step size of the run-time update (paper: 1e-4, equal to alpha)
+    weight_decay: float = 0.0  # coupled L2 decay of the run-time update (paper: not stated)
+    stride: int = 0  # frames between consecutive windows; 0 means N - 1 (disjoint pairs), 1 sliding
 
 
 @dataclasses.dataclass(frozen=True)
@@ -126,6 +144,11 @@ def override(cfg: Config, assignments: list[str]) -> Config:
             raise ValueError(
                 f"--set {item!r}: {section}.{field} expects {type(current).__name__}, got {value!r}")
         cfg = dataclasses.replace(cfg, **{section: dataclasses.replace(sub, **{field: value})})
+    if assignments:
+        try:
+            validate(cfg)
+        except ValueError as e:
+            raise ValueError(f"--set: {e}") from None
     return cfg
 
 
@@ -141,16 +164,105 @@ def to_dict(cfg: Config) -> dict:
     return dataclasses.asdict(cfg)
 
 
+# Fields added after models were saved whose default changed what a model means. A record
+# without the field was made under the old behaviour, so it reads back with the old value (a
+# new field whose default reproduces the old behaviour needs no entry here).
+LEGACY = {
+    ("loss", "l1"): "mean",
+    ("meta", "align"): "frame",
+    ("meta", "lstm_state"): "stream",
+    ("adapt", "optimizer"): "adam",
+}
+
+
 def from_dict(d: dict) -> Config:
-    """Inverse of `to_dict`; lists become tuples."""
+    """Inverse of `to_dict`; lists become tuples. Fields missing from `d` take their `LEGACY`
+    value (the behaviour the record was made with) or else the default."""
     sections = {}
     for f in dataclasses.fields(Config):
         if f.name == "name":
             continue
         cls = type(getattr(Config(), f.name))
         vals = {k: tuple(v) if isinstance(v, list) else v for k, v in d[f.name].items()}
+        for (section, field), value in LEGACY.items():
+            if section == f.name and field not in vals:
+                vals[field] = value
         sections[f.name] = cls(**vals)
     return Config(name=d.get("name", "custom"), **sections)
+
+
+def train_stride(cfg: Config) -> int:
+    """Frames between `D_i` and `D_{i+1}` in pretraining (`train.stride`, 0 -> N - 1)."""
+    return cfg.train.stride or cfg.model.window - 1
+
+
+def adapt_stride(cfg: Config) -> int:
+    """Frames between consecutive run-time windows (`adapt.stride`, 0 -> N - 1)."""
+    return cfg.adapt.stride or cfg.model.window - 1
+
+
+_CHOICES = {
+    ("loss", "l1"): ("sum", "mean"),
+    ("meta", "align"): ("window", "frame"),
+    ("meta", "lstm_state"): ("window", "stream"),
+    ("train", "objective"): ("meta", "standard"),
+    ("train", "weight_decay_mode"): ("coupled", "decoupled"),
+    ("adapt", "online"): ("none", "naive", "meta"),
+    ("adapt", "optimizer"): ("sgd", "adam"),
+}
+
+
+def validate(cfg: Config) -> Config:
+    """Checks every numeric range and choice of `cfg`; returns it unchanged.
+
+    Raises:
+        ValueError: one line naming the first field out of range, its value and what is expected.
+    """
+    m, lo, me, t, a = cfg.model, cfg.loss, cfg.meta, cfg.train, cfg.adapt
+
+    def need(ok: bool, field: str, value, expected: str) -> None:
+        if not ok:
+            raise ValueError(f"{field}={value!r}: expected {expected}")
+
+    for (section, field), choices in _CHOICES.items():
+        value = getattr(getattr(cfg, section), field)
+        need(value in choices, f"{section}.{field}", value, "one of " + ", ".join(map(repr, choices)))
+    need(m.height >= 2, "model.height", m.height, "an integer >= 2")
+    need(m.width >= 2, "model.width", m.width, "an integer >= 2")
+    need(m.window >= 2, "model.window", m.window, "at least 2 frames")
+    for name in ("depth", "pose", "mask"):
+        ch, ks = getattr(m, f"{name}_channels"), getattr(m, f"{name}_kernels")
+        need(len(ch) == len(ks) and len(ch) >= 1, f"model.{name}_kernels", ks,
+             f"one kernel size per level of model.{name}_channels={ch}")
+        need(all(c >= 1 for c in ch), f"model.{name}_channels", ch, "positive channel counts")
+        need(all(k >= 1 for k in ks), f"model.{name}_kernels", ks, "positive kernel sizes")
+    need(m.pose_hidden >= 1, "model.pose_hidden", m.pose_hidden, "at least 1 unit")
+    need(m.num_scales >= 1, "model.num_scales", m.num_scales, "at least 1")
+    need(m.lstm_kernel >= 1, "model.lstm_kernel", m.lstm_kernel, "at least 1")
+    need(0 < m.min_depth < m.max_depth, "model.min_depth", (m.min_depth, m.max_depth), "0 < min_depth < max_depth")
+    need(m.pose_scale > 0, "model.pose_scale", m.pose_scale, "a positive multiplier")
+    need(m.norm_eps > 0, "model.norm_eps", m.norm_eps, "a positive epsilon")
+    need(0.0 <= lo.alpha_s <= 1.0, "loss.alpha_s", lo.alpha_s, "a weight in [0, 1]")
+    need(lo.ssim_window >= 1 and lo.ssim_window % 2 == 1, "loss.ssim_window", lo.ssim_window, "an odd size >= 1")
+    for field in ("lambda_a", "lambda_r", "lambda_m"):
+        need(getattr(lo, field) >= 0, f"loss.{field}", getattr(lo, field), "a weight >= 0")
+    need(me.inner_lr >= 0, "meta.inner_lr", me.inner_lr, "a rate >= 0")
+    need(0.0 <= me.beta <= 1.0, "meta.beta", me.beta, "a rate in [0, 1]")
+    need(0.0 <= me.source_momentum < 1.0, "meta.source_momentum", me.source_momentum, "a momentum in [0, 1)")
+    need(t.lr >= 0, "train.lr", t.lr, "a rate >= 0")
+    need(t.lr_halve_every >= 1, "train.lr_halve_every", t.lr_halve_every, "at least 1 step")
+    need(0.0 <= t.adam_b1 < 1.0, "train.adam_b1", t.adam_b1, "a momentum in [0, 1)")
+    need(0.0 <= t.adam_b2 < 1.0, "train.adam_b2", t.adam_b2, "a momentum in [0, 1)")
+    need(t.weight_decay >= 0, "train.weight_decay", t.weight_decay, "a decay >= 0")
+    need(t.batch_size >= 1, "train.batch_size", t.batch_size, "at least 1 window")
+    need(t.steps >= 0, "train.steps", t.steps, "a step count >= 0")
+    need(t.stride >= 0, "train.stride", t.stride, "0 (N - 1, disjoint pairs) or a frame count >= 1")
+    need(t.checkpoint_every >= 0, "train.checkpoint_every", t.checkpoint_every, "a step count >= 0")
+    need(a.lr >= 0, "adapt.lr", a.lr, "a rate >= 0")
+    need(a.weight_decay >= 0, "adapt.weight_decay", a.weight_decay, "a decay >= 0")
+    need(0 <= a.stride <= m.window - 1, "adapt.stride", a.stride,
+         f"0 (N - 1, disjoint pairs) or 1..window-1={m.window - 1}, so that every pair gets a pose")
+    return cfg
 
 
 def paper() -> Config:
@@ -188,12 +300,15 @@ def tiny() -> Config:
 
 def mini() -> Config:
     """The miniature experiments' config (`jaxvo demo`, `experiments/`): the `tiny` network with
-    a short CPU schedule: 2,000 steps at lr 1e-3 halved every 1,000, first-order meta-gradient."""
+    a short CPU schedule: 2,000 steps at lr 1e-3 halved every 1,000, first-order meta-gradient.
+    The inner rate alpha, the outer rate and the run-time step are equal, as in the paper (all
+    1e-4 there)."""
     t = tiny()
     return dataclasses.replace(
         t, name="mini",
-        meta=dataclasses.replace(t.meta, first_order=True),
+        meta=dataclasses.replace(t.meta, first_order=True, inner_lr=1e-3),
         train=dataclasses.replace(t.train, steps=2000, lr=1e-3, lr_halve_every=1000, checkpoint_every=500),
+        adapt=dataclasses.replace(t.adapt, lr=1e-3),
     )
 
 
@@ -209,7 +324,7 @@ def load_config(spec: str) -> Config:
     import os
 
     if spec in PRESETS:
-        return PRESETS[spec]()
+        return validate(PRESETS[spec]())
     if not os.path.isfile(spec):
         raise ValueError(f"--config {spec!r}: not a preset ({', '.join(PRESETS)}) and no such file")
     module_spec = importlib.util.spec_from_file_location("_jaxvo_config", spec)
@@ -220,4 +335,7 @@ def load_config(spec: str) -> Config:
     cfg = module.get_config()
     if not isinstance(cfg, Config):
         raise ValueError(f"{spec}: get_config() returned {type(cfg).__name__}, expected jaxvo.config.Config")
-    return cfg
+    try:
+        return validate(cfg)
+    except ValueError as e:
+        raise ValueError(f"{spec}: {e}") from None

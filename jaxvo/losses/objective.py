@@ -27,7 +27,9 @@ def self_supervised_loss(scales: list[ScaleTerms], cfg: LossConfig) -> tuple[jax
 
     `L = mean_s [lambda_a L_a(s) + lambda_r L_r(s) / 2^s]`; the smoothness weight halves per
     scale as in SfMLearner, and the mean over scales keeps the magnitude independent of their
-    number.
+    number. Departures from the paper's text, kept from SfMLearner/monodepth2 and documented in
+    docs/fidelity.md: `L_r` is on mean-normalised disparity (not depth) and has the `1 / 2^s`
+    scale weight.
 
     Returns:
         Scalar loss and a dict of its scale-averaged terms (`appearance`, `smoothness`).
@@ -35,7 +37,8 @@ def self_supervised_loss(scales: list[ScaleTerms], cfg: LossConfig) -> tuple[jax
     app, smooth = [], []
     for s, t in enumerate(scales):
         app.append(appearance_loss(t.target, t.warped, t.valid, t.mask if cfg.use_mask else None,
-                                   alpha_s=cfg.alpha_s, lambda_m=cfg.lambda_m, window=cfg.ssim_window))
+                                   alpha_s=cfg.alpha_s, lambda_m=cfg.lambda_m, window=cfg.ssim_window,
+                                   l1=cfg.l1))
         smooth.append(edge_aware_smoothness(t.disp, t.target) / 2.0**s)
     app, smooth = jnp.mean(jnp.stack(app)), jnp.mean(jnp.stack(smooth))
     return cfg.lambda_a * app + cfg.lambda_r * smooth, {"appearance": app, "smoothness": smooth}

@@ -56,6 +56,7 @@ def appearance_loss(
     alpha_s: float = 0.85,
     lambda_m: float = 0.01,
     window: int = 5,
+    l1: str = "sum",
 ) -> jax.Array:
     """Appearance loss `L_a` (section 4.4).
 
@@ -71,13 +72,18 @@ def appearance_loss(
         alpha_s: SSIM weight (paper: 0.85).
         lambda_m: mask regulariser weight (paper: 0.01).
         window: SSIM window (paper: 5).
+        l1: `"sum"` over colour channels (the paper's `||I_hat - I||_1`) or `"mean"`
+            (SfMLearner's code); SSIM is averaged over channels either way.
 
     Returns:
         Scalar loss.
     """
     target, warped, valid = jnp.asarray(target), jnp.asarray(warped), jnp.asarray(valid)
     chex.assert_rank([target, warped, valid], 4)
-    l1 = jnp.mean(jnp.abs(warped - target), axis=-1, keepdims=True)
+    if l1 not in ("sum", "mean"):
+        raise ValueError(f"loss.l1={l1!r}: expected 'sum' or 'mean'")
+    reduce = jnp.sum if l1 == "sum" else jnp.mean
+    l1 = reduce(jnp.abs(warped - target), axis=-1, keepdims=True)
     dssim = jnp.mean(jnp.clip((1.0 - ssim(warped, target, window=window)) / 2.0, 0.0, 1.0), axis=-1, keepdims=True)
     weighted_l1 = l1 if mask is None else mask * l1
     loss = (1.0 - alpha_s) * masked_mean(weighted_l1, valid) + alpha_s * masked_mean(dssim, valid)

@@ -1,7 +1,8 @@
 """Online adaptation (section 4, Eq. 2 / Eq. 3): a pretrained model runs over a stream and adapts.
 
-Batch 1. Windows `W_k` of `N = cfg.model.window` frames start `s = cfg.adapt.stride` frames
-apart (`1 <= s <= N - 1`); the newest frame of `W_k` is `t = k s + N - 1`. Feature alignment
+Batch 1. Windows `W_k` of `N = cfg.model.window` frames start `s = adapt_stride(cfg)` frames
+apart (`1 <= s <= N - 1`; the default `adapt.stride = 0` is `s = N - 1`, so consecutive windows
+share one frame and every pair is estimated and learnt from once); the newest frame of `W_k` is `t = k s + N - 1`. Feature alignment
 uses `beta = cfg.meta.beta` (paper: 0.5) when `cfg.meta.feature_align`, else 1.0 (plain LN);
 the stream state starts at `initial_state(F_s)` (`F_0 = F_s`, zero ConvLSTM) and is handed
 from window to window after frame `carry_index = s - 1`, i.e. it is the state *before* the
@@ -27,8 +28,12 @@ After the first window each step emits its newest `s` pairs. With `s > 1`, frame
 last complete window get their poses from one frozen forward on the window ending at the last
 frame (current theta, carried state; no update).
 
-Updates: `optax.adam(cfg.adapt.lr, b1, b2)` with the pretraining betas (paper: 0.9, 0.99), no
-weight decay; the optimizer state lives in `OnlineState`. A non-finite loss or gradient keeps
+Updates (`cfg.adapt.optimizer`): `sgd`, the plain step `theta - lr g` of Eq. 2 and of Eq. 3's
+outer update (the paper's reading, lr = alpha = 1e-4), or `adam` at `lr` with the pretraining
+betas (0.9, 0.99); either with an optional coupled L2 decay `adapt.weight_decay`. The optimizer
+state lives in `OnlineState`. Each step also reports the size of its update `|theta_{t+1} -
+theta_t|` and, for `meta`, of the inner step `|theta' - theta_t|`, so a run shows whether the
+inner step of Eq. 3 does anything. A non-finite loss or gradient keeps
 the previous parameters and optimizer state (`jnp.where` inside the step) and is counted in
 `OnlineState.skips`; a non-finite stream state keeps the previous one. On the host a non-finite
 relative pose is replaced by the last finite one and counted.
@@ -53,7 +58,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from jaxvo.config import Config
+from jaxvo.config import Config, adapt_stride
 from jaxvo.geometry import pose_vec_to_matrix
 from jaxvo.meta.objective import meta_value_and_grad, naive_value_and_grad
 from jaxvo.meta.task import StreamState, initial_state, task_loss
@@ -78,16 +83,30 @@ def feature_beta(cfg: Config) -> float:
     return cfg.meta.beta if cfg.meta.feature_align else 1.0
 
 
+OPTIMIZERS = ("sgd", "adam")
+
+
 def make_optimizer(cfg: Config) -> optax.GradientTransformation:
-    """The run-time outer update: Adam at `cfg.adapt.lr` with the paper's betas (0.9, 0.99)."""
-    return optax.adam(cfg.adapt.lr, b1=cfg.train.adam_b1, b2=cfg.train.adam_b2)
+    """The run-time update: `sgd` (Eq. 2 / Eq. 3, `theta - lr g`) or `adam` at `cfg.adapt.lr`.
+
+    `adam` uses the pretraining betas (paper: 0.9, 0.99). A positive `adapt.weight_decay` adds
+    coupled L2 decay (to the gradient, before the optimizer), as PyTorch's `weight_decay`.
+    """
+    a = cfg.adapt
+    if a.optimizer not in OPTIMIZERS:
+        raise ValueError(f"adapt.optimizer={a.optimizer!r}: expected one of {', '.join(OPTIMIZERS)}")
+    if a.optimizer == "sgd":
+        rule = optax.sgd(a.lr)
+    else:
+        rule = optax.adam(a.lr, b1=cfg.train.adam_b1, b2=cfg.train.adam_b2)
+    return optax.chain(optax.add_decayed_weights(a.weight_decay), rule) if a.weight_decay > 0 else rule
 
 
 def _check(cfg: Config, online: str) -> None:
     """Validates the mode and the stride against the window length."""
     if online not in MODES:
         raise ValueError(f"online mode {online!r}: expected one of {', '.join(MODES)}")
-    n, s = cfg.model.window, cfg.adapt.stride
+    n, s = cfg.model.window, adapt_stride(cfg)
     if not 1 <= s <= n - 1:
         raise ValueError(f"adapt.stride={s}: must be between 1 and window-1={n - 1} so that every pair gets a pose")
 
@@ -130,18 +149,26 @@ def _select(pred, a, b):
 
 
 def _update(opt, state: OnlineState, loss, grads, apply):
-    """Adam step guarded against non-finite loss/gradients -> (params, opt_state, skips)."""
+    """Update guarded against non-finite loss/gradients -> (params, opt_state, skips, |update|)."""
     updates, opt_state = opt.update(grads, state.opt_state, state.params)
     params = optax.apply_updates(state.params, updates)
     finite = jnp.isfinite(loss) & _all_finite(grads)
     take = finite & apply
     skips = state.skips + (apply & ~finite).astype(jnp.int32)
-    return _select(take, params, state.params), _select(take, opt_state, state.opt_state), skips
+    size = jnp.where(take, optax.tree.norm(updates), 0.0)
+    return _select(take, params, state.params), _select(take, opt_state, state.opt_state), skips, size
 
 
-def _outputs(pose: jax.Array, loss: jax.Array) -> dict:
-    """What leaves the device each step: relative poses `(N - 1, 4, 4)` and the loss."""
-    return {"T_prev_cur": pose_vec_to_matrix(pose[0]), "loss": loss}
+def _distance(a, b) -> jax.Array:
+    """`|a - b|` over all leaves of two parameter trees."""
+    return optax.tree.norm(jax.tree.map(jnp.subtract, a, b))
+
+
+def _outputs(pose: jax.Array, loss: jax.Array, update=0.0, inner=0.0) -> dict:
+    """What leaves the device each step: relative poses `(N - 1, 4, 4)`, the loss, and the sizes
+    of the update `|theta_{t+1} - theta_t|` and of the inner step `|theta' - theta_t|` (meta)."""
+    return {"T_prev_cur": pose_vec_to_matrix(pose[0]), "loss": loss,
+            "update_norm": jnp.asarray(update, jnp.float32), "inner_norm": jnp.asarray(inner, jnp.float32)}
 
 
 def _check_window(window: dict, cfg: Config) -> None:
@@ -163,10 +190,10 @@ def _naive_step(state: OnlineState, window: dict, *, task_kw, opt) -> tuple[Onli
     """`naive` (Eq. 2): loss, gradient and poses from one forward on W_t at theta_t; then Adam."""
     _check_window(window, task_kw["cfg"])
     (loss, aux), grads = naive_value_and_grad(state.params, state.stream, window, **task_kw)
-    params, opt_state, skips = _update(opt, state, loss, grads, jnp.bool_(True))
+    params, opt_state, skips, size = _update(opt, state, loss, grads, jnp.bool_(True))
     stream = _select(_all_finite(aux["state"]), aux["state"], state.stream)
     new = OnlineState(params, opt_state, stream, state.prev, state.step + 1, skips)
-    return new, _outputs(aux["pose"], loss)
+    return new, _outputs(aux["pose"], loss, size)
 
 
 def _meta_step(state: OnlineState, window: dict, *, task_kw, opt, alpha, first_order) -> tuple[OnlineState, dict]:
@@ -178,11 +205,12 @@ def _meta_step(state: OnlineState, window: dict, *, task_kw, opt, alpha, first_o
                                              first_order=first_order, **task_kw)
     pose = jnp.where(first, aux["inner"]["pose"], aux["outer"]["pose"])
     loss = jnp.where(first, aux["inner_loss"], loss)
-    params, opt_state, skips = _update(opt, state, loss, grads, ~first)
+    params, opt_state, skips, size = _update(opt, state, loss, grads, ~first)
     mid = aux["inner"]["state"]  # S_{i+1}: the state before D_{i+1} = W_t
     stream = _select(first | ~_all_finite(mid), state.stream, mid)
     new = OnlineState(params, opt_state, stream, window, state.step + 1, skips)
-    return new, _outputs(pose, loss)
+    inner = jnp.where(first, 0.0, _distance(aux["adapted"], state.params))
+    return new, _outputs(pose, loss, size, inner)
 
 
 def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) -> Callable:
@@ -201,7 +229,7 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
         object); reuse it across sequences of the same config to compile once.
     """
     _check(cfg, online)
-    task_kw = dict(graphdef=graphdef, cfg=cfg, beta=feature_beta(cfg), carry_index=cfg.adapt.stride - 1)
+    task_kw = dict(graphdef=graphdef, cfg=cfg, beta=feature_beta(cfg), carry_index=adapt_stride(cfg) - 1)
     if online == "none":
         body = functools.partial(_frozen_step, task_kw=task_kw)
     elif online == "naive":
@@ -235,6 +263,20 @@ def _evaluation(seq, est: np.ndarray) -> dict:
     if path < 900.0:  # the devkit's 100..800 m segments need a long path: label shorter ones
         lengths = tuple(float(x) for x in np.round([path / 4, path / 2], 2) if x > 0) or None
     return evaluate(gt, est, fmt="kitti", align="scale", lengths=lengths)
+
+
+def _update_sizes(update: list[float], inner: list[float], online: str) -> dict:
+    """Per-step `|theta_{t+1} - theta_t|`, and for meta `|theta' - theta_t|` and their ratio
+    (the first meta window applies no update and is left out)."""
+    first = 1 if online == "meta" else 0
+    up = np.asarray(update[first:], np.float64)
+    out = {"update_norm": up.tolist(), "update_norm_median": float(np.median(up)) if up.size else None}
+    if online == "meta":
+        inn = np.asarray(inner[first:], np.float64)
+        ratio = inn / np.maximum(up, 1e-30)
+        out.update(inner_norm=inn.tolist(), inner_over_update=ratio.tolist(),
+                   inner_over_update_median=float(np.median(ratio)) if ratio.size else None)
+    return out
 
 
 def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, online: str | None = None,
@@ -271,7 +313,7 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
     online = cfg.adapt.online if online is None else online
     first_order = cfg.meta.first_order if first_order is None else bool(first_order)
     _check(cfg, online)
-    n, stride = cfg.model.window, cfg.adapt.stride
+    n, stride = cfg.model.window, adapt_stride(cfg)
     size = (cfg.model.height, cfg.model.width)
     if seq.num_frames < n:
         raise ValueError(f"sequence {seq.name}: {seq.num_frames} frames, fewer than the window of {n}")
@@ -286,7 +328,7 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
     T_w = np.eye(4)
     poses = [T_w]
     last_rel = np.eye(4)
-    step_s, losses = [], []
+    step_s, losses, update_norms, inner_norms = [], [], [], []
     bad_poses = 0
 
     def emit(rel: np.ndarray, frames: np.ndarray, writer) -> None:
@@ -310,6 +352,8 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
             rel = np.asarray(out["T_prev_cur"], np.float64)  # waits for the step
             step_s.append(time.perf_counter() - t0)
             losses.append(float(out["loss"]))
+            update_norms.append(float(out["update_norm"]))
+            inner_norms.append(float(out["inner_norm"]))
             emit(rel if k == 0 else rel[-stride:], win["indices"][1:] if k == 0 else win["indices"][-stride:], writer)
             bar.update(1)
             if k == 0:
@@ -337,10 +381,13 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
         "step_ms": 1e3 * float(steady), "nonfinite_skips": int(state.skips), "nonfinite_poses": bad_poses,
         "loss_mean": float(np.mean(finite_losses)) if finite_losses else float("nan"),
         "config": cfg.name, "size": list(size), "window": n, "stride": stride, "lr": cfg.adapt.lr,
-        "optimizer": "adam" if online != "none" else None, "beta": feature_beta(cfg),
+        "optimizer": cfg.adapt.optimizer if online != "none" else None, "beta": feature_beta(cfg),
+        "align": cfg.meta.align, "lstm_state": cfg.meta.lstm_state, "weight_decay": cfg.adapt.weight_decay,
         "inner_lr": cfg.meta.inner_lr if online == "meta" else None,
         "peak_rss_mb": _peak_rss_mb(), "device": jax.devices()[0].platform, **(info or {}),
     }
+    if online != "none":
+        metrics.update(_update_sizes(update_norms, inner_norms, online))
     if seq.gt_poses is not None:
         result = _evaluation(seq, np.stack(poses))
         keys = ("t_err", "r_err") if result["format"] == "kitti" else ("rpe_trans_rmse",)

@@ -3,6 +3,10 @@
 For a window of N frames the network predicts depth of every frame and `T_prev_cur` of every
 consecutive pair; each pair `(t - 1, t)` reconstructs `I_t` from `I_{t-1}` (Eq. 1) at every
 scale, MaskNet weighs the residual, and the losses of section 4.4 are averaged.
+
+With `cfg.meta.lstm_state == "window"` (the paper's reading) the ConvLSTM starts every window
+from a zero state and the state passes through unchanged, so training and run time see the
+same N-frame histories; with `"stream"` the carry flows from window to window.
 """
 
 from __future__ import annotations
@@ -56,8 +60,12 @@ def task_loss(params: Any, state: StreamState, window: dict, *, graphdef, cfg: C
     """
     images, K = window["images"], window["K"]
     b, n, h, w, _ = images.shape
-    out, stats, carry = model.apply(graphdef, params, state.stats, images, state.carry,
-                                    beta=beta, carry_index=carry_index)
+    per_window = cfg.meta.lstm_state == "window"
+    carry_in = jax.tree.map(jnp.zeros_like, state.carry) if per_window else state.carry
+    out, stats, carry = model.apply(graphdef, params, state.stats, images, carry_in,
+                                    beta=beta, carry_index=carry_index, align=cfg.meta.align)
+    if per_window:
+        carry = state.carry
     T_src_tgt = _pairs(pose_vec_to_matrix(out["pose"]))  # T_{t-1 <- t}, (B (N-1), 4, 4)
 
     pyramid, warped_full = [], None
@@ -78,7 +86,7 @@ def task_loss(params: Any, state: StreamState, window: dict, *, graphdef, cfg: C
         # theta, so its gradient (and the exact meta-gradient) is the true one.
         inputs = jnp.concatenate([target, warped_full, jnp.abs(warped_full - target)], -1)
         mask_out, stats = model.apply_mask(graphdef, params, stats, inputs.reshape(b, n - 1, h, w, 9),
-                                           beta=beta, carry_index=carry_index)
+                                           beta=beta, carry_index=carry_index, align=cfg.meta.align)
         masks = [_pairs(m) for m in mask_out["mask"]]
         observed.update(mask_out["observed"])
 

@@ -1,17 +1,20 @@
 """Feature alignment (section 4.3): LayerNorm whose statistics are explicit, aligned state.
 
-Each normalisation layer has statistics `F = (mu, sigma^2)` over a feature map's `H x W x C`
-values (Eq. 4). In a window the layer sees frames `t = 0 .. N-1` in stream order, and
+Each normalisation layer has statistics `F = (mu, sigma^2)` over a feature map's values
+(Eq. 4), and at iteration i (window `D_i`)
 
-    F_hat_t = (mean, var) of frame t's feature map              (Eq. 4, per frame)
-    F_t     = (1 - beta) F_{t-1} + beta F_hat_t,   F_{-1} = carried state   (Eq. 6)
-    f_hat   = gamma (f - mu_t) / sqrt(sigma_t^2 + eps) + delta               (Eq. 7)
+    F_hat_i = (mean, var) of D_i's feature maps                    (Eq. 4)
+    F_i     = (1 - beta) F_{i-1} + beta F_hat_i,   F_0 = F_s        (Eqs. 5-6)
+    f_hat   = gamma (f - mu_i) / sqrt(sigma_i^2 + eps) + delta      (Eq. 7)
 
-Choice: `F_hat` is computed per frame (not per window), so `beta = 1` is exactly plain
-LayerNorm and `beta = 0` keeps the carried statistics (`F_s` at adaptation start, Eq. 5).
-The recursion over a window is linear, so all frames are normalised at once with a small
-`(N, N)` weight matrix instead of a sequential loop. Between windows the state carried on is
-`F_k` at `carry_index` k: the statistics after the last frame that leaves the window.
+Two readings of "iteration", chosen by `unit`:
+- `"window"` (the paper's, the default): `F_hat_i` is pooled over all `N x H x W x C` values of
+  the window, one update per window, every frame of `D_i` normalised with `F_i`, and `F_i` is
+  the state carried to the next window. `beta = 1` is LayerNorm over the window's tensor.
+- `"frame"`: `F_hat_t` per frame and the recursion runs per frame inside the window, all frames
+  at once with a small `(N, N)` weight matrix; the state carried on is `F_k` at `carry_index`
+  k. `beta = 1` is per-frame LayerNorm.
+Both keep `beta = 0` at the carried statistics (`F_s` at the start of a stream).
 
 Statistics flow through one forward pass on a `StatsTape`, created and consumed inside
 `nets.model.apply`; no module holds statistics between calls.
@@ -39,6 +42,19 @@ def frame_statistics(x: jax.Array) -> FeatureStats:
     mean = jnp.mean(x, axis=axes)
     var = jnp.mean(jnp.square(x - jnp.expand_dims(mean, axes)), axis=axes)
     return FeatureStats(mean, var)
+
+
+def window_statistics(x: jax.Array) -> FeatureStats:
+    """Statistics `(B,)` of features `(B, N, ...)` pooled over the window's frames (Eq. 4 on D_i)."""
+    axes = tuple(range(1, x.ndim))
+    mean = jnp.mean(x, axis=axes)
+    var = jnp.mean(jnp.square(x - jnp.expand_dims(mean, axes)), axis=axes)
+    return FeatureStats(mean, var)
+
+
+def blend(prev: FeatureStats, observed: FeatureStats, beta) -> FeatureStats:
+    """Eq. 6 once: `F_i = (1 - beta) F_{i-1} + beta F_hat_i` (any matching shapes)."""
+    return FeatureStats(*((1.0 - beta) * p + beta * o for p, o in zip(prev, observed)))
 
 
 def align(prev: FeatureStats, observed: FeatureStats, beta) -> FeatureStats:
@@ -70,10 +86,13 @@ def align(prev: FeatureStats, observed: FeatureStats, beta) -> FeatureStats:
 class StatsTape:
     """Carries statistics into and out of the normalisation layers during one forward pass."""
 
-    def __init__(self, stats: dict[str, FeatureStats], beta, carry_index: int):
+    def __init__(self, stats: dict[str, FeatureStats], beta, carry_index: int, unit: str = "window"):
+        if unit not in ("window", "frame"):
+            raise ValueError(f"meta.align={unit!r}: expected 'window' or 'frame'")
         self.stats_in = stats
         self.beta = beta
         self.carry_index = carry_index
+        self.unit = unit
         self.stats_out: dict[str, FeatureStats] = {}
         self.observed: dict[str, FeatureStats] = {}
 
@@ -89,11 +108,17 @@ class AlignedNorm(nnx.Module):
 
     def __call__(self, x: jax.Array, tape: StatsTape) -> jax.Array:
         """Normalises `x` `(B, N, ..., C)`; reads and writes this layer's entry on `tape`."""
-        observed = frame_statistics(x)
-        stats = align(tape.stats_in[self.name], observed, tape.beta)
-        tape.stats_out[self.name] = FeatureStats(*(s[:, tape.carry_index] for s in stats))
+        expand = (slice(None),) + (None,) * (x.ndim - 1)
+        if tape.unit == "window":
+            observed = window_statistics(x)  # (B,)
+            stats = blend(tape.stats_in[self.name], observed, tape.beta)
+            tape.stats_out[self.name] = stats
+        else:
+            observed = frame_statistics(x)  # (B, N)
+            stats = align(tape.stats_in[self.name], observed, tape.beta)
+            tape.stats_out[self.name] = FeatureStats(*(s[:, tape.carry_index] for s in stats))
+            expand = (slice(None), slice(None)) + (None,) * (x.ndim - 2)
         tape.observed[self.name] = FeatureStats(*(jnp.mean(o) for o in observed))
-        expand = (slice(None), slice(None)) + (None,) * (x.ndim - 2)
         x_hat = (x - stats.mean[expand]) * jax.lax.rsqrt(stats.var[expand] + self.eps)
         return x_hat * self.scale[...] + self.bias[...]
 

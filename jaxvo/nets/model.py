@@ -76,7 +76,8 @@ def init_carry(cfg: ModelConfig, batch: int) -> dict:
     }
 
 
-def apply(graphdef, params: Params, stats: Stats, frames: jax.Array, carry: dict, *, beta, carry_index: int = 0):
+def apply(graphdef, params: Params, stats: Stats, frames: jax.Array, carry: dict, *, beta, carry_index: int = 0,
+          align: str = "window"):
     """Predicts depth of every frame and the relative pose of every consecutive pair.
 
     Args:
@@ -88,7 +89,8 @@ def apply(graphdef, params: Params, stats: Stats, frames: jax.Array, carry: dict
         carry: ConvLSTM state before the window (`init_carry` at the start of a stream).
         beta: feature-alignment rate; 1.0 is plain LayerNorm (training on the source domain).
         carry_index: frame (and pair) after which statistics and carry are handed to the next
-            window: `stride - 1` for windows `stride` frames apart.
+            window: `stride - 1` for windows `stride` frames apart (statistics: `align="frame"` only).
+        align: `"window"` (one Eq. 6 update per window) or `"frame"` (feature_align.py).
 
     Returns:
         `(outputs, stats, carry)`. outputs: `disp` and `depth` lists over scales (finest first)
@@ -97,7 +99,7 @@ def apply(graphdef, params: Params, stats: Stats, frames: jax.Array, carry: dict
     """
     chex.assert_rank(frames, 5)
     model = nnx.merge(graphdef, params)
-    tape = StatsTape(stats, beta, carry_index)
+    tape = StatsTape(stats, beta, carry_index, align)
     disp, depth, depth_state = model.depth(frames, tape, carry.get("depth"))
     pose, pose_state = model.pose(frames, disp[0], tape, carry.get("pose"))
     new_carry = {"depth": depth_state, "pose": pose_state} if carry else {}
@@ -105,11 +107,12 @@ def apply(graphdef, params: Params, stats: Stats, frames: jax.Array, carry: dict
     return outputs, {**stats, **tape.stats_out}, new_carry
 
 
-def apply_mask(graphdef, params: Params, stats: Stats, inputs: jax.Array, *, beta, carry_index: int = 0):
+def apply_mask(graphdef, params: Params, stats: Stats, inputs: jax.Array, *, beta, carry_index: int = 0,
+               align: str = "window"):
     """MaskNet on `(B, N - 1, H, W, 9)` residual inputs -> (`{'mask': [...], 'observed': ...}`, stats)."""
     chex.assert_rank(inputs, 5)
     model = nnx.merge(graphdef, params)
-    tape = StatsTape(stats, beta, carry_index)
+    tape = StatsTape(stats, beta, carry_index, align)
     masks = model.mask(inputs, tape)
     return {"mask": masks, "observed": tape.observed}, {**stats, **tape.stats_out}
 

@@ -23,8 +23,20 @@ def halving(base: float, every: int):
 
 
 def make_optimizer(cfg: Config) -> optax.GradientTransformation:
-    """`add_decayed_weights(wd) -> scale_by_adam(b1, b2) -> scale_by_learning_rate(halving lr)`."""
+    """`add_decayed_weights(wd) -> scale_by_adam(b1, b2) -> scale_by_learning_rate(halving lr)`.
+
+    With `train.weight_decay_mode="decoupled"` the decay moves after Adam (AdamW: `w -= lr (adam(g)
+    + wd w)`). Coupled L2 through Adam shrinks a weight whose own gradient is small by up to
+    `lr` per step whatever its size, which can drive a layer feeding LayerNorm below the norm's
+    epsilon, after which it stays dead; decoupled decay shrinks it by `lr * wd` relative.
+    """
     t = cfg.train
+    if t.weight_decay_mode == "decoupled":
+        return optax.chain(
+            optax.scale_by_adam(b1=t.adam_b1, b2=t.adam_b2),
+            optax.add_decayed_weights(t.weight_decay),
+            optax.scale_by_learning_rate(halving(t.lr, t.lr_halve_every)),
+        )
     return optax.chain(
         optax.add_decayed_weights(t.weight_decay),
         optax.scale_by_adam(b1=t.adam_b1, b2=t.adam_b2),

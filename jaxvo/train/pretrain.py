@@ -1,7 +1,9 @@
 """Pretraining: the jitted train step (Eq. 3 or the standard loss) and the resumable loop.
 
-Each batch element is a fresh stream on the source domain: a window of `N + stride` frames is
-split into `D_i = frames[:N]` and `D_{i+1} = frames[stride:stride + N]`, the stream starts from
+Each batch element is a fresh stream on the source domain: a window of `N + s` frames is split
+into `D_i = frames[:N]` and `D_{i+1} = frames[s:s + N]` (`s = train_stride(cfg)`; the default
+`train.stride = 0` is `s = N - 1`: the two windows share one frame and no pair, so the inner
+and outer losses see different pairs), the stream starts from
 `F_0 = F_s` and a zero ConvLSTM state, and the step minimises
 
     meta:      L(theta - alpha grad L(theta, D_i), D_{i+1})        (Eq. 3, exact or first-order)
@@ -23,7 +25,7 @@ import jax.numpy as jnp
 import optax
 
 from jaxvo import data
-from jaxvo.config import Config
+from jaxvo.config import Config, train_stride
 from jaxvo.meta import initial_state, meta_value_and_grad, naive_value_and_grad
 from jaxvo.nets.feature_align import update_source
 from jaxvo.train import checkpoint, optim, parallel
@@ -42,7 +44,7 @@ def step_config(cfg: Config) -> Config:
 
 def split_window(batch: dict, cfg: Config) -> tuple[dict, dict]:
     """`(D_i, D_{i+1})` from `images` `(B, N + stride, H, W, 3)` and `K` `(B, 3, 3)`."""
-    n, s = cfg.model.window, cfg.train.stride
+    n, s = cfg.model.window, train_stride(cfg)
     images = batch["images"]
     chex.assert_rank(images, 5)
     chex.assert_axis_dimension(images, 1, n + s)
@@ -67,7 +69,7 @@ def step_fn(state: TrainState, batch: dict, *, cfg: Config, graphdef) -> tuple[T
     d_i, d_next = split_window(batch, cfg)
     stream = initial_state(state.source_stats, cfg, d_i["images"].shape[0])
     alpha = optim.inner_lr(cfg, state.step)
-    common = dict(graphdef=graphdef, cfg=cfg, beta=1.0, carry_index=cfg.train.stride - 1)
+    common = dict(graphdef=graphdef, cfg=cfg, beta=1.0, carry_index=min(train_stride(cfg), cfg.model.window) - 1)
     metrics = {}
     if cfg.train.objective == "meta":
         (loss, aux), grads = meta_value_and_grad(state.params, stream, d_i, d_next, alpha=alpha,
@@ -176,7 +178,7 @@ def pretrain(cfg: Config, run_dir, *, data_root=None, seqs=None, progress: bool 
         if start >= total:
             return state
         seed = cfg.train.seed if jax.process_count() == 1 else cfg.train.seed * 4096 + jax.process_index()
-        batches = data.random_windows(seq_list, cfg.model.window + cfg.train.stride,
+        batches = data.random_windows(seq_list, cfg.model.window + train_stride(cfg),
                                       size=(cfg.model.height, cfg.model.width), batch_size=local_b,
                                       seed=seed, skip_batches=start)
         every = max(cfg.train.checkpoint_every, 1)

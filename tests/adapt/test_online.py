@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from jaxvo import config
-from jaxvo.data import open_sequence
+from jaxvo.data import open_sequence, window_starts
 from jaxvo.data.synth import ensure_dataset
 from jaxvo.eval import read_kitti, read_tum
 from jaxvo.meta.online import adapt_sequence, init_online_state, make_step
@@ -32,6 +32,8 @@ CFG = dataclasses.replace(
 )
 FRAMES = 12
 N = CFG.model.window
+S = config.adapt_stride(CFG)  # the default: N - 1, disjoint pairs
+WINDOWS = len(window_starts(FRAMES, N, stride=S))
 MODES = [("none", False), ("naive", False), ("meta", False), ("meta", True)]
 
 
@@ -100,11 +102,17 @@ def test_adapt_writes_one_pose_per_frame_and_metrics(adapt, world, online, first
     np.testing.assert_allclose(tum.stamps, world.seq.stamps, atol=1e-6)
     saved = json.loads((out / "metrics.json").read_text())
     assert saved == json.loads(json.dumps(m, default=float))  # metrics.json holds the returned dict
-    assert saved["frames"] == FRAMES and saved["windows"] == FRAMES - N + 1
+    assert saved["frames"] == FRAMES and saved["windows"] == WINDOWS
     assert saved["online"] == online
     assert saved["meta_grad"] == (("first-order" if first_order else "exact") if online == "meta" else None)
     assert saved["fps"] > 0 and saved["compile_s"] >= 0 and saved["nonfinite_skips"] == 0
     assert saved["align"] == "scale" and "NON-STANDARD" in saved["protocol"]
+    if online != "none":
+        assert saved["optimizer"] == "sgd" and len(saved["update_norm"]) == WINDOWS - (online == "meta")
+        assert all(np.isfinite(saved["update_norm"])) and saved["update_norm_median"] > 0
+    if online == "meta":
+        ratio = np.asarray(saved["inner_over_update"])
+        assert len(ratio) == WINDOWS - 1 and np.all(ratio > 0) and np.all(np.isfinite(ratio))
     assert np.isfinite(saved["t_err"]) and np.isfinite(saved["r_err"]) and np.isfinite(saved["ate_rmse"])
 
 
@@ -138,10 +146,12 @@ def test_meta_with_zero_learning_rates_reproduces_the_frozen_stream(adapt):
     np.testing.assert_allclose(est, frozen, rtol=1e-4, atol=1e-5)
 
 
-def test_stride_two_gives_every_frame_a_pose(adapt):
-    cfg = config.override(CFG, ["adapt.stride=2"])  # windows 0,2,..,8: frame 11 comes from the tail forward
+@pytest.mark.parametrize("stride", [1, 2])
+def test_every_frame_gets_a_pose_at_each_stride(adapt, stride):
+    cfg = config.override(CFG, [f"adapt.stride={stride}"])  # stride 2: windows 0,2,..,8, frame 11 from the tail
     m, est, _ = adapt("none", cfg=cfg)
-    assert est.shape == (FRAMES, 4, 4) and np.all(np.isfinite(est)) and m["stride"] == 2
+    assert est.shape == (FRAMES, 4, 4) and np.all(np.isfinite(est)) and m["stride"] == stride
+    assert m["windows"] == len(window_starts(FRAMES, N, stride=stride))
 
 
 def test_tum_sequence_is_evaluated_by_stamps(adapt, tmp_path_factory):
@@ -197,10 +207,14 @@ def test_nonfinite_window_skips_the_update_and_keeps_params(world, steps):
     assert any(not np.array_equal(x, y) for x, y in zip(leaves, jax.tree.leaves(before)))
 
 
-@pytest.mark.parametrize("online,first_order,skips", [("naive", False, N), ("meta", True, N + 1)])
-def test_nan_frame_is_skipped_counted_and_the_stream_recovers(adapt, world, online, first_order, skips):
-    """A NaN frame k spoils the windows that contain it (naive: N; meta: N + 1 task pairs)."""
+@pytest.mark.parametrize("online,first_order", [("naive", False), ("meta", True)])
+def test_nan_frame_is_skipped_counted_and_the_stream_recovers(adapt, world, online, first_order):
+    """A NaN frame k spoils the windows that contain it (naive: each such window; meta: each task
+    pair (D_i, D_{i+1}) with one of them, i.e. one more)."""
     k = 5
+    starts = window_starts(FRAMES, N, stride=S)
+    spoiled = int(np.sum((starts <= k) & (k < starts + N)))
+    skips = spoiled + (online == "meta")
 
     def spoil(i, img):
         return np.full(img.shape, np.nan, np.float32) if i == k else img

@@ -87,9 +87,9 @@ def _norm_case():
     return x, norm, prev
 
 
-def test_feature_alignment_beta_one_is_plain_layer_norm():
+def test_feature_alignment_beta_one_is_plain_layer_norm_per_frame():
     x, norm, prev = _norm_case()
-    tape = fa.StatsTape({"n": prev}, 1.0, 1)
+    tape = fa.StatsTape({"n": prev}, 1.0, 1, "frame")
     y = norm(x, tape)
     mu = x.mean(axis=(2, 3, 4), keepdims=True)
     var = x.var(axis=(2, 3, 4), keepdims=True)
@@ -98,15 +98,88 @@ def test_feature_alignment_beta_one_is_plain_layer_norm():
     np.testing.assert_allclose(tape.stats_out["n"].mean, mu[:, 1, 0, 0, 0], atol=1e-5)
 
 
-def test_feature_alignment_beta_zero_keeps_source_statistics():
+@pytest.mark.parametrize("unit", ["frame", "window"])
+def test_feature_alignment_beta_zero_keeps_source_statistics(unit):
     x, norm, prev = _norm_case()
-    tape = fa.StatsTape({"n": prev}, 0.0, 2)
+    tape = fa.StatsTape({"n": prev}, 0.0, 2, unit)
     y = norm(x, tape)
     expand = (slice(None), None, None, None, None)
     expected = (x - prev.mean[expand]) / jnp.sqrt(prev.var[expand] + 1e-5) * norm.scale[...] + norm.bias[...]
     np.testing.assert_allclose(y, expected, atol=1e-5)
     np.testing.assert_allclose(tape.stats_out["n"].mean, prev.mean)
     np.testing.assert_allclose(tape.stats_out["n"].var, prev.var)
+
+
+def test_feature_alignment_beta_one_is_layer_norm_over_the_window():
+    x, norm, prev = _norm_case()
+    tape = fa.StatsTape({"n": prev}, 1.0, 1, "window")
+    y = norm(x, tape)
+    mu = x.mean(axis=(1, 2, 3, 4), keepdims=True)  # one F_hat_i per window D_i
+    var = x.var(axis=(1, 2, 3, 4), keepdims=True)
+    expected = (x - mu) / jnp.sqrt(var + 1e-5) * norm.scale[...] + norm.bias[...]
+    np.testing.assert_allclose(y, expected, atol=1e-5)
+    np.testing.assert_allclose(tape.stats_out["n"].mean, mu[:, 0, 0, 0, 0], atol=1e-5)
+
+
+def test_per_window_alignment_over_two_windows_by_hand():
+    """Eqs. 5-7 per iteration: F_0 = F_s, F_i = (1 - beta) F_{i-1} + beta F_hat_i, with F_hat_i
+    pooled over D_i; computed by hand in NumPy over two consecutive windows."""
+    x, norm, prev = _norm_case()
+    x2 = 1.0 - 0.5 * x[:, ::-1]  # a second window with other statistics
+    beta, eps = 0.5, 1e-5
+    f_s = fa.FeatureStats(np.array([0.5, -1.0]), np.array([2.0, 0.3]))
+    state = prev
+    m, v = f_s.mean, f_s.var
+    for win in (x, x2):
+        tape = fa.StatsTape({"n": state}, beta, 0, "window")
+        y = norm(win, tape)
+        xn = np.asarray(win, np.float64)
+        m_hat = xn.reshape(2, -1).mean(1)
+        v_hat = ((xn.reshape(2, -1) - m_hat[:, None]) ** 2).mean(1)
+        m, v = (1 - beta) * m + beta * m_hat, (1 - beta) * v + beta * v_hat
+        e = (slice(None), None, None, None, None)
+        expected = (xn - m[e]) / np.sqrt(v[e] + eps) * np.asarray(norm.scale[...]) + np.asarray(norm.bias[...])
+        np.testing.assert_allclose(y, expected, rtol=1e-4, atol=1e-4)
+        np.testing.assert_allclose(tape.stats_out["n"].mean, m, rtol=1e-5)
+        np.testing.assert_allclose(tape.stats_out["n"].var, v, rtol=1e-5)
+        state = tape.stats_out["n"]
+
+
+def _numpy_conv_same(x, k, b):
+    """'SAME' 2-D convolution (cross-correlation), NHWC x HWIO, stride 1, in NumPy."""
+    kh, kw = k.shape[:2]
+    xp = np.pad(x, ((0, 0), (kh // 2, kh // 2), (kw // 2, kw // 2), (0, 0)))
+    out = np.zeros(x.shape[:3] + (k.shape[3],))
+    for i in range(kh):
+        for j in range(kw):
+            out += np.einsum("bhwc,co->bhwo", xp[:, i:i + x.shape[1], j:j + x.shape[2]], k[i, j])
+    return out + b
+
+
+def test_conv_lstm_matches_numpy_gate_equations_from_a_random_state():
+    """The cell against a NumPy transcription of the ConvLSTM equations (Shi et al. 2015, with
+    the +1 forget bias), from a random non-zero (h, c): an ignored input state, swapped gates
+    or a dropped cell state fail here."""
+    sig = lambda z: 1 / (1 + np.exp(-z))
+    cell = ConvLSTM(3, 3, rngs=nnx.Rngs(4))
+    x = np.asarray(jax.random.normal(jax.random.PRNGKey(5), (2, 4, 5, 6, 3)), np.float64)
+    h0 = np.asarray(jax.random.normal(jax.random.PRNGKey(6), (2, 5, 6, 3)), np.float64)
+    c0 = np.asarray(jax.random.normal(jax.random.PRNGKey(7), (2, 5, 6, 3)), np.float64)
+    k, b = np.asarray(cell.gates.kernel[...], np.float64), np.asarray(cell.gates.bias[...], np.float64)
+    hs, carried = cell(jnp.asarray(x, jnp.float32), zeros_state(2, 5, 6, 3)._replace(
+        h=jnp.asarray(h0, jnp.float32), c=jnp.asarray(c0, jnp.float32)), carry_index=1)
+    h, c, ref = h0, c0, []
+    for t in range(4):
+        z = _numpy_conv_same(np.concatenate([x[:, t], h], -1), k, b)
+        i, f, o, g = np.split(z, 4, axis=-1)
+        c = sig(f + 1.0) * c + sig(i) * np.tanh(g)
+        h = sig(o) * np.tanh(c)
+        ref.append(h)
+        if t == 1:
+            ref_carry = (h, c)
+    np.testing.assert_allclose(hs, np.stack(ref, 1), atol=1e-5)
+    np.testing.assert_allclose(carried.h, ref_carry[0], atol=1e-5)
+    np.testing.assert_allclose(carried.c, ref_carry[1], atol=1e-5)
 
 
 def test_alignment_recursion_matches_sequential_update():
