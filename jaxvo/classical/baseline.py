@@ -40,7 +40,8 @@ class BaselineConfig:
     prob: float = 0.999  # RANSAC confidence
     min_points: int = 8  # fewer tracked matches fail the pair
     min_inliers: int = 8  # fewer recoverPose (cheirality) inliers fail the pair
-    min_inlier_ratio: float = 0.5  # so does a smaller fraction of the matches (rotation-only motion)
+    min_inlier_ratio: float = 0.5  # so does a smaller fraction of the RANSAC inliers
+    max_depth: float = 1000.0  # cheirality inliers lie nearer than this (units of the unit baseline)
     min_flow_px: float = 0.5  # a smaller median flow fails the pair (no parallax)
 
 
@@ -76,7 +77,8 @@ def vo_step(state: VoState, gray: np.ndarray, K: np.ndarray, cfg: BaselineConfig
         return VoState(track_state, state.last_rel), np.eye(4), None
     res = two_view.relative_pose(prev, cur, K, estimator=cfg.estimator, ransac_px=cfg.ransac_px, prob=cfg.prob,
                                  min_points=cfg.min_points, min_inliers=cfg.min_inliers,
-                                 min_inlier_ratio=cfg.min_inlier_ratio, min_flow_px=cfg.min_flow_px)
+                                 min_inlier_ratio=cfg.min_inlier_ratio, min_flow_px=cfg.min_flow_px,
+                                 max_depth=cfg.max_depth)
     rel = state.last_rel if res.T_prev_cur is None else res.T_prev_cur
     return VoState(track_state, rel), rel, res
 
@@ -163,7 +165,7 @@ def run_baseline(seq, cfg: BaselineConfig, *, out_dir: str | os.PathLike, progre
         "resolution": "native" if cfg.size is None else "explicit", "size": list(size), "native_size": list(native),
         "features": cfg.klt.features, "redetect_below": cfg.klt.redetect_below, "estimator": cfg.estimator,
         "ransac_px": cfg.ransac_px, "min_inliers": cfg.min_inliers, "min_inlier_ratio": cfg.min_inlier_ratio,
-        "min_flow_px": cfg.min_flow_px, "opencv": cv2.__version__, **(info or {}),
+        "min_flow_px": cfg.min_flow_px, "max_depth": cfg.max_depth, "opencv": cv2.__version__, **(info or {}),
     }
     if seq.gt_poses is not None:
         from jaxvo.meta.online import _evaluation  # the protocol choice of `jaxvo adapt`

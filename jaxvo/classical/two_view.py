@@ -58,7 +58,7 @@ def invert_opencv_pose(R: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 def relative_pose(pts_prev: np.ndarray, pts_cur: np.ndarray, K: np.ndarray, *, estimator: str = "magsac",
                   ransac_px: float = 0.5, prob: float = 0.999, min_points: int = 8, min_inliers: int = 8,
-                  min_inlier_ratio: float = 0.5, min_flow_px: float = 0.5) -> TwoView:
+                  min_inlier_ratio: float = 0.5, min_flow_px: float = 0.5, max_depth: float = 1000.0) -> TwoView:
     """Relative pose from matched pixels of two views of one camera.
 
     Args:
@@ -70,9 +70,11 @@ def relative_pose(pts_prev: np.ndarray, pts_cur: np.ndarray, K: np.ndarray, *, e
         prob: RANSAC confidence.
         min_points: fewer matches is a failure (5 is the minimal solver's; more for stability).
         min_inliers: fewer cheirality inliers is a failure.
-        min_inlier_ratio: so is a smaller fraction of the matches: when nearly all of the motion
-            is rotation (a handheld camera at 30 Hz) few points pass the cheirality check and
-            the translation direction they give is noise.
+        min_inlier_ratio: so is a smaller fraction of the RANSAC inliers: with no single
+            decomposition in front of both cameras the translation direction is noise.
+        max_depth: points triangulated further than this (in units of the unit baseline) do
+            not count as cheirality inliers. OpenCV's default of 50 drops most of a driving
+            scene (0.5 m steps: everything beyond 25 m) and so says nothing about the pose.
         min_flow_px: a median displacement below this (px) is a failure: with no parallax the
             essential matrix is undetermined (identical frames, a stopped camera).
 
@@ -96,7 +98,8 @@ def relative_pose(pts_prev: np.ndarray, pts_cur: np.ndarray, K: np.ndarray, *, e
     # Several 3x3 solutions stacked (3k x 3) means RANSAC could not pick one: degenerate.
     if E is None or E.shape != (3, 3) or not np.all(np.isfinite(E)):
         return TwoView(None, 0, FAIL_ESSENTIAL)
-    inliers, R, t, _ = cv2.recoverPose(E, p0, p1, K, mask=mask)
-    if int(inliers) < max(min_inliers, min_inlier_ratio * len(p0)):
+    ransac_inliers = int(np.count_nonzero(mask)) if mask is not None else len(p0)
+    inliers, R, t, _, _ = cv2.recoverPose(E, p0, p1, K, distanceThresh=max_depth, mask=mask)
+    if int(inliers) < max(min_inliers, min_inlier_ratio * ransac_inliers):
         return TwoView(None, int(inliers), FAIL_INLIERS)
     return TwoView(invert_opencv_pose(R, t), int(inliers), None)

@@ -71,6 +71,21 @@ def test_relative_pose_recovers_known_motion_with_unit_translation(estimator):
     assert res.T_prev_cur[:3, 3] @ t_true > np.cos(np.radians(t_deg))
 
 
+def test_far_points_count_as_cheirality_inliers():
+    # Driving: a 0.5 m step, points out to 300 m. OpenCV's default depth cut of 50 baselines
+    # (25 m) would drop most of them and fail a good pair; max_depth keeps them.
+    rng = np.random.default_rng(2)
+    K = np.array([[240.0, 0, 208], [0, 240.0, 64], [0, 0, 1]])
+    T_prev_cur = _se3((0, 1, 0), 0.5, (0.0, 0.0, 0.5))
+    X_prev = np.c_[rng.uniform(-20, 20, 300), rng.uniform(-3, 1.5, 300), rng.uniform(5, 300, 300)]
+    T_cur_prev = np.linalg.inv(T_prev_cur)
+    X_cur = X_prev @ T_cur_prev[:3, :3].T + T_cur_prev[:3, 3]
+    p_prev, p_cur = _project(K, X_prev), _project(K, X_cur)
+    res = relative_pose(p_prev, p_cur, K, min_flow_px=0.0)
+    assert res.failure is None and _rot_deg(res.T_prev_cur[:3, :3], T_prev_cur[:3, :3]) < 0.05
+    assert relative_pose(p_prev, p_cur, K, min_flow_px=0.0, max_depth=50.0).failure == "few_inliers"
+
+
 def test_invert_opencv_pose_maps_current_points_into_previous_frame():
     # OpenCV: x_cur = R x_prev + t; T_prev_cur must send x_cur back to x_prev.
     R = cv2.Rodrigues(np.array([0.1, -0.2, 0.05]))[0]
