@@ -16,7 +16,7 @@ ESTIMATORS = ("magsac", "ransac", "lmeds")  # jaxvo.classical.two_view.ESTIMATOR
 
 
 def _size(values: list[str]) -> tuple[int, int]:
-    """`--size H W` or `--size HxW` (px) -> (H, W)."""
+    """`["H", "W"]` (`--size H W`) or `["HxW"]` (`jaxvo demo --baseline-size HxW`), px -> (H, W)."""
     parts = values[0].lower().split("x") if len(values) == 1 else values
     try:
         h, w = (int(v) for v in parts)
@@ -48,7 +48,7 @@ def register(subparsers) -> None:
                    "override for KITTI/TUM)")
     p.add_argument("--camera", choices=("fr1", "fr2", "fr3"), default=None,
                    help="TUM camera defaults (default: from the sequence name)")
-    p.add_argument("--size", nargs="+", default=None, metavar="H W",
+    p.add_argument("--size", nargs=2, default=None, metavar=("H", "W"),
                    help="process at this size in px (default: the native resolution)")
     p.add_argument("--features", type=int, default=1000, help="corners detected at most (default 1000)")
     p.add_argument("--redetect-below", type=int, default=None, metavar="N",

@@ -256,7 +256,7 @@ def test_baseline_on_video_without_ground_truth_imports_no_jax(town, tmp_path):
     (["--seq", "{tmp}/missing"], "no such sequence"),
     (["--seq", "07", "--data", "{tmp}"], "no sequence '07' under the data root"),
     (["--seq", "{town}", "--size", "8", "8"], "at least 16x16"),
-    (["--seq", "{town}", "--size", "64x"], "expected H W"),
+    (["--seq", "{town}", "--size", "64", "x"], "expected H W"),
     (["--seq", "{town}", "--ransac-px", "0"], "must be positive"),
 ])
 def test_bad_input_is_one_clear_error(args, message, town, tmp_path, capsys):
