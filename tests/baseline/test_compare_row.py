@@ -29,3 +29,10 @@ def test_classical_row_runs_once_per_target_and_tabulates(tmp_path, monkeypatch)
     _, mpath = compare.write_tables(tmp_path, "t", "A table", summary, records, configs={}, seeds=[0])
     assert "The classical row is `jaxvo baseline`" in mpath.read_text()
     assert compare.plot_rows(tmp_path / "p.png", rows, records, target, 0, title="t").stat().st_size > 1000
+
+
+def test_demo_rejects_a_bad_baseline_size(capsys):
+    from jaxvo import cli
+
+    assert cli.main(["demo", "--baseline-size", "8x8"]) == 2  # checked before anything runs
+    assert "at least 16x16" in capsys.readouterr().err
