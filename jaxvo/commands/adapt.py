@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import re
+import sys
 from pathlib import Path
 
 MODES = ("none", "naive", "meta")  # jaxvo.meta.online.MODES, repeated so --help does not import JAX
@@ -35,7 +36,8 @@ def register(subparsers) -> None:
         help="run a model on a sequence while it adapts online",
         description="Run a pretrained VO model over a sequence, frame by frame, while it adapts "
         "itself without labels: frozen (none), naive online learning (Eq. 2) or online "
-        "meta-learning (Eq. 3). Writes poses_kitti.txt, poses_tum.txt and metrics.json.",
+        "meta-learning (Eq. 3). Writes poses_kitti.txt, poses_tum.txt, metrics.json, "
+        "trajectory.png and (with ground truth) errors.png.",
     )
     p.add_argument("--seq", required=True,
                    help="KITTI sequence directory or id (with --data), TUM sequence directory, "
@@ -86,11 +88,45 @@ def run(args: argparse.Namespace) -> int:
     metrics = adapt_sequence(seq, cfg, pre.graphdef, pre.params, pre.source_stats, online=online,
                              first_order=first_order, out_dir=out, progress=not args.no_progress,
                              info={"ckpt": str(args.ckpt), "ckpt_step": pre.step})
+    pictures_line = pictures(seq, out, metrics, title=f"{seq.name}: jaxvo adapt, online {online}")
     if args.json:
         print(to_json(metrics))
+        print(pictures_line, file=sys.stderr)
     else:
         print(_summary(metrics, out))
+        print(pictures_line)
     return 0
+
+
+def pictures(seq, out: Path, metrics: dict, *, title: str | None = None) -> str:
+    """Draws `trajectory.png` and `errors.png` of a finished run into `out` (docs/adapt.md).
+
+    Reads the estimate back from the run's `poses_tum.txt` (TUM sequences, by stamp) or
+    `poses_kitti.txt` (all others, by index) and uses `metrics["eval"]` for the errors. Never
+    raises: poses and metrics.json are already written, so a failure only prints a warning.
+
+    Returns:
+      The log line naming what was drawn (or why not).
+    """
+    try:
+        import numpy as np
+
+        from jaxvo.eval import Trajectory, read_kitti, read_tum
+        from jaxvo.eval.plots import run_pictures
+
+        fmt = "tum" if seq.kind == "tum" else "kitti"
+        est = read_tum(out / "poses_tum.txt") if fmt == "tum" else read_kitti(out / "poses_kitti.txt")
+        gt = None
+        if seq.gt_poses is not None:
+            gt = Trajectory(np.asarray(seq.gt_poses, np.float64),
+                            np.asarray(seq.stamps, np.float64) if fmt == "tum" else None)
+        drawn = run_pictures(out, gt, est, metrics.get("eval"), fmt, title=title)
+    except Exception as e:  # noqa: BLE001 - a picture must never cost the run its results
+        print(f"warning: pictures not drawn ({type(e).__name__}: {e}); poses and metrics.json "
+              "are written", file=sys.stderr)
+        return "pictures : not drawn (see the warning)"
+    names = ", ".join(str(p) for p in (drawn["trajectory"], drawn["errors"]) if p)
+    return f"pictures : {names}" + (f" ({drawn['note']})" if drawn["note"] else "")
 
 
 def _summary(m: dict, out: Path) -> str:

@@ -8,9 +8,10 @@ sequence has ground truth (its evaluation is `jaxvo adapt`'s, in `jaxvo.meta.onl
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
-from jaxvo.commands.adapt import _intrinsics  # argparse/re only: `--help` stays fast
+from jaxvo.commands.adapt import _intrinsics, pictures  # argparse/re only: `--help` stays fast
 
 ESTIMATORS = ("magsac", "ransac", "lmeds")  # jaxvo.classical.two_view.ESTIMATORS' keys
 
@@ -35,7 +36,8 @@ def register(subparsers) -> None:
         description="Run classical two-view monocular VO over a sequence: KLT tracks "
         "(re-detected when they thin out), cv2.findEssentialMat with RANSAC and cv2.recoverPose, "
         "unit-length steps (the evaluation's scale alignment sets the scale). Writes "
-        "poses_kitti.txt, poses_tum.txt and metrics.json like `jaxvo adapt`.",
+        "poses_kitti.txt, poses_tum.txt, metrics.json, trajectory.png and (with ground truth) "
+        "errors.png like `jaxvo adapt`.",
     )
     p.add_argument("--seq", required=True,
                    help="KITTI sequence directory or id (with --data), TUM sequence directory, "
@@ -85,10 +87,13 @@ def run(args: argparse.Namespace) -> int:
                         camera=args.camera)
     out = args.out or Path("out/baseline") / seq.name
     metrics = run_baseline(seq, cfg, out_dir=out, progress=not args.no_progress)
+    pictures_line = pictures(seq, out, metrics, title=f"{seq.name}: jaxvo baseline ({args.estimator})")
     if args.json:
         print(to_json(metrics))
+        print(pictures_line, file=sys.stderr)
     else:
         print(_summary(metrics, out))
+        print(pictures_line)
     return 0
 
 

@@ -21,6 +21,7 @@ from jaxvo.eval.formats import (
 from jaxvo.eval.metrics import (
     KITTI_LENGTHS,
     KittiSegments,
+    RpePairs,
     associate,
     ate_rmse,
     concat_segments,
@@ -29,6 +30,7 @@ from jaxvo.eval.metrics import (
     kitti_segments,
     rotation_angle,
     rpe,
+    rpe_pairs,
     snippet_ate,
     trajectory_distances,
 )
@@ -52,7 +54,8 @@ __all__ = [
     "chain_relative", "concat_segments", "detect_format", "evaluate", "fit_alignment",
     "format_table", "inverse", "kitti_errors", "kitti_scores", "kitti_segments",
     "least_squares_scale", "quat_to_rotation", "read_kitti", "read_trajectory", "read_tum",
-    "relative_poses", "rotation_angle", "rotation_to_quat", "rpe", "snippet_ate", "summary_line",
+    "relative_poses", "rotation_angle", "rotation_to_quat", "rpe", "rpe_pairs", "RpePairs",
+    "snippet_ate", "summary_line",
     "to_json",
     "trajectory_distances", "umeyama", "write_kitti", "write_tum",
 ]

@@ -238,7 +238,23 @@ def summary_stats(x: np.ndarray, prefix: str, factor: float = 1.0) -> dict:
     }
 
 
-def rpe(
+class RpePairs(NamedTuple):
+    """The pose pairs of `rpe` and their errors, in `rpe`'s order (sampled beyond the cap).
+
+    Attributes:
+      first: `(P,)` int estimate index of each pair's first pose (stamp `t_i`).
+      second: `(P,)` int estimate index of the pose nearest `t_i + delta`.
+      trans: `(P,)` translational error, m per `delta`.
+      rot: `(P,)` rotational error, rad per `delta`.
+    """
+
+    first: np.ndarray
+    second: np.ndarray
+    trans: np.ndarray
+    rot: np.ndarray
+
+
+def rpe_pairs(
     gt_stamps: np.ndarray,
     gt: np.ndarray,
     est_stamps: np.ndarray,
@@ -247,28 +263,13 @@ def rpe(
     delta: float = 1.0,
     max_pairs: int = 10000,
     seed: int = 0,
-) -> dict:
-    """TUM relative pose error with a fixed time delta (`evaluate_rpe.py --fixed_delta`).
+) -> RpePairs:
+    """Per-pair errors of `rpe` (same pairs, same order), e.g. to plot RPE over time.
 
-    Pairs are formed on the estimate's stamps: for each i, j is the estimate stamp closest to
-    `t_i + delta`, and the pair is dropped when j is the last stamp. Beyond `max_pairs` pairs,
-    `max_pairs` are sampled with Python's `random.Random(seed).sample`. Ground truth is matched
-    to both stamps by nearest stamp within twice its median interval (else the pair is
-    dropped). Error pose `E = inv(inv(P_j) @ P_i) @ (inv(G_j) @ G_i)`.
-
-    Args:
-      gt_stamps: `(N,)` increasing ground-truth stamps in s.
-      gt: `(N, 4, 4)` ground-truth poses.
-      est_stamps: `(M,)` increasing estimate stamps in s.
-      est: `(M, 4, 4)` estimated poses (scale-aligned if monocular).
-      delta: time between the poses of a pair, in s (1 s: the paper's Table 4, m/s).
-      max_pairs: cap on the number of pairs (0: no cap).
-      seed: seed of the sampling beyond the cap.
+    Args: as `rpe`.
 
     Returns:
-      dict with `n_pairs` and `rpe_trans_{rmse,mean,median,std,min,max}` (m per `delta`,
-      i.e. m/s for 1 s) and `rpe_rot_*` (deg per `delta`). With fewer than 2 pairs, the
-      statistics are NaN (the TUM tool gives up there).
+      `RpePairs` (possibly empty). Unlike `rpe`, one pair is kept when only one is found.
     """
     gt_stamps = np.asarray(gt_stamps, dtype=np.float64)
     est_stamps = np.asarray(est_stamps, dtype=np.float64)
@@ -291,8 +292,44 @@ def rpe(
     delta_est = inverse(est[j]) @ est[i]
     delta_gt = inverse(gt[gj]) @ gt[gi]
     error = inverse(delta_est) @ delta_gt
-    trans = np.linalg.norm(error[:, :3, 3], axis=1)
-    rot = rotation_angle(error)
+    return RpePairs(i, j, np.linalg.norm(error[:, :3, 3], axis=1), rotation_angle(error))
+
+
+def rpe(
+    gt_stamps: np.ndarray,
+    gt: np.ndarray,
+    est_stamps: np.ndarray,
+    est: np.ndarray,
+    *,
+    delta: float = 1.0,
+    max_pairs: int = 10000,
+    seed: int = 0,
+) -> dict:
+    """TUM relative pose error with a fixed time delta (`evaluate_rpe.py --fixed_delta`).
+
+    Pairs are formed on the estimate's stamps: for each i, j is the estimate stamp closest to
+    `t_i + delta`, and the pair is dropped when j is the last stamp. Beyond `max_pairs` pairs,
+    `max_pairs` are sampled with Python's `random.Random(seed).sample`. Ground truth is matched
+    to both stamps by nearest stamp within twice its median interval (else the pair is
+    dropped). Error pose `E = inv(inv(P_j) @ P_i) @ (inv(G_j) @ G_i)`. The pairs themselves:
+    `rpe_pairs`.
+
+    Args:
+      gt_stamps: `(N,)` increasing ground-truth stamps in s.
+      gt: `(N, 4, 4)` ground-truth poses.
+      est_stamps: `(M,)` increasing estimate stamps in s.
+      est: `(M, 4, 4)` estimated poses (scale-aligned if monocular).
+      delta: time between the poses of a pair, in s (1 s: the paper's Table 4, m/s).
+      max_pairs: cap on the number of pairs (0: no cap).
+      seed: seed of the sampling beyond the cap.
+
+    Returns:
+      dict with `n_pairs` and `rpe_trans_{rmse,mean,median,std,min,max}` (m per `delta`,
+      i.e. m/s for 1 s) and `rpe_rot_*` (deg per `delta`). With fewer than 2 pairs, the
+      statistics are NaN (the TUM tool gives up there).
+    """
+    pairs = rpe_pairs(gt_stamps, gt, est_stamps, est, delta=delta, max_pairs=max_pairs, seed=seed)
+    trans, rot = pairs.trans, pairs.rot
     if len(trans) < 2:
         trans, rot = trans[:0], rot[:0]
     out = {"n_pairs": int(len(trans)), "rpe_delta": float(delta)}
