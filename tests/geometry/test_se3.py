@@ -6,6 +6,7 @@ import jax.numpy as jnp
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
 
 from jaxvo.geometry import se3
 
@@ -81,7 +82,12 @@ class EulerVariantsTest(chex.TestCase):
     def test_jit_and_eager_agree(self):
         vec = jax.random.normal(jax.random.PRNGKey(0), (5, 6))
         out = self.variant(se3.pose_vec_to_matrix)(vec)
-        np.testing.assert_allclose(out, se3.pose_vec_to_matrix(vec), atol=1e-6)
+        # A fixed reference: SciPy's intrinsic z-y'-x'' rotation and the translation.
+        v = np.asarray(vec, np.float64)
+        R = Rotation.from_euler("ZYX", v[:, 2::-1]).as_matrix()
+        np.testing.assert_allclose(out[:, :3, :3], R, atol=1e-6)
+        np.testing.assert_allclose(out[:, :3, 3], v[:, 3:], atol=1e-6)
+        np.testing.assert_allclose(out[:, 3], np.broadcast_to([0, 0, 0, 1.0], (5, 4)), atol=0)
 
     @chex.variants(with_jit=True, without_jit=True)
     def test_second_order_gradients_finite_at_zero_motion(self):
