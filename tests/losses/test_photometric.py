@@ -1,12 +1,17 @@
 """Appearance and smoothness losses against NumPy references and known answers."""
 
+import dataclasses
+import inspect
+
 import chex
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax import enable_x64
 
+from jaxvo.config import LossConfig
 from jaxvo.geometry import inverse_warp, pose_vec_to_matrix
-from jaxvo.losses import appearance_loss, edge_aware_smoothness, mask_regulariser, ssim
+from jaxvo.losses import ScaleTerms, appearance_loss, self_supervised_loss, edge_aware_smoothness, mask_regulariser, ssim
 
 
 def _ssim_numpy(x, y, window=5):
@@ -73,16 +78,93 @@ def test_photometric_loss_is_zero_for_perfect_warp_and_grows_with_pose_error():
     assert 1e-3 < errors[0] < errors[1] < errors[2]
 
 
+# The L1 term's reduction over colour channels: the paper's ||I_hat - I||_1 sums them,
+# SfMLearner's code averages; appearance_loss's default (when it has the option) is the reference.
+_L1_DEFAULT = getattr(inspect.signature(appearance_loss).parameters.get("l1"), "default", "mean")
+
+
+def _appearance_numpy(t, w, valid, mask=None, alpha_s=0.85, lambda_m=0.01, l1=_L1_DEFAULT):
+    """Section 4.4's L_a transcribed: valid-pixel means of M |I_hat - I| and clip((1 - SSIM) / 2)."""
+    t, w, valid = (np.asarray(x, np.float64)[0] for x in (t, w, valid))
+    l1 = np.abs(w - t).sum(-1, keepdims=True) if l1 == "sum" else np.abs(w - t).mean(-1, keepdims=True)
+    dssim = np.clip((1 - _ssim_numpy(w, t)) / 2, 0, 1).mean(-1, keepdims=True)
+    m = 1.0 if mask is None else np.asarray(mask, np.float64)[0]
+    loss = (1 - alpha_s) * np.sum(m * l1 * valid) / np.sum(valid) + alpha_s * np.sum(dssim * valid) / np.sum(valid)
+    if mask is not None:
+        loss += lambda_m * np.mean(-np.log(m))
+    return loss
+
+
 def test_out_of_view_pixels_do_not_count():
+    """At the paper's alpha_s = 0.85 (SSIM term on): pixels outside `valid`, and more than the
+    SSIM window's reach (2 px) from it, change nothing; the loss is the valid-pixel mean."""
     t = _images(4)
     w = _images(5)
     valid = np.zeros((1, 12, 16, 1), np.float32)
     valid[:, :, :8] = 1
     w_changed = w.copy()
-    w_changed[:, :, 8:] = 0.0  # change only invalid pixels (SSIM windows reach 2 px across)
-    a = appearance_loss(t, w, valid, alpha_s=0.0)
-    b = appearance_loss(t, w_changed, valid, alpha_s=0.0)
+    w_changed[:, :, 10:] = 0.0  # invalid pixels beyond the 5x5 SSIM windows of valid ones
+    a = appearance_loss(t, w, valid, alpha_s=0.85)
+    b = appearance_loss(t, w_changed, valid, alpha_s=0.85)
     np.testing.assert_allclose(a, b, rtol=1e-6)
+    np.testing.assert_allclose(a, _appearance_numpy(t, w, valid), rtol=1e-4)
+    # Changing a valid pixel does change it (the test can fail).
+    w_valid = w.copy()
+    w_valid[:, 3, 3] = 1.0 - w_valid[:, 3, 3]
+    assert abs(float(appearance_loss(t, w_valid, valid, alpha_s=0.85)) - float(a)) > 1e-4
+
+
+def _smoothness_numpy(disp, image):
+    """`mean |dx d| e^{-|dx I|} + mean |dy d| e^{-|dy I|}`, d = disp / mean(disp) per image."""
+    disp, image = np.asarray(disp, np.float64), np.asarray(image, np.float64)
+    out = 0.0
+    b, h, w, _ = disp.shape
+    sx = sy = 0.0
+    for k in range(b):
+        d = disp[k, ..., 0] / disp[k].mean()
+        for i in range(h):
+            for j in range(w):
+                if j + 1 < w:
+                    sx += abs(d[i, j + 1] - d[i, j]) * np.exp(-np.mean(np.abs(image[k, i, j + 1] - image[k, i, j])))
+                if i + 1 < h:
+                    sy += abs(d[i + 1, j] - d[i, j]) * np.exp(-np.mean(np.abs(image[k, i + 1, j] - image[k, i, j])))
+    out = sx / (b * h * (w - 1)) + sy / (b * (h - 1) * w)
+    return out
+
+
+def test_smoothness_matches_numpy_transcription():
+    rng = np.random.default_rng(11)
+    disp = rng.uniform(0.2, 2.0, (2, 6, 9, 1)).astype(np.float32)
+    image = rng.random((2, 6, 9, 3)).astype(np.float32)
+    np.testing.assert_allclose(edge_aware_smoothness(disp, image), _smoothness_numpy(disp, image), rtol=1e-5)
+    # Normalised by the mean disparity: scaling the disparity changes nothing.
+    np.testing.assert_allclose(edge_aware_smoothness(3.0 * disp, image), _smoothness_numpy(disp, image), rtol=1e-5)
+
+
+CFG_L1 = getattr(LossConfig(), "l1", "mean")
+
+
+def test_multi_scale_total_matches_hand_sum():
+    """`L = lambda_a mean_s L_a(s) + lambda_r mean_s L_r(s) / 2^s` over two scales, with a mask."""
+    rng = np.random.default_rng(12)
+    scales, app, smooth = [], [], []
+    for s, (h, w) in enumerate([(12, 16), (6, 8)]):
+        t, wp = rng.random((1, h, w, 3)).astype(np.float32), rng.random((1, h, w, 3)).astype(np.float32)
+        valid = (rng.random((1, h, w, 1)) > 0.3).astype(np.float32)
+        mask = rng.uniform(0.3, 1.0, (1, h, w, 1)).astype(np.float32)
+        disp = rng.uniform(0.5, 1.5, (1, h, w, 1)).astype(np.float32)
+        scales.append(ScaleTerms(t, wp, valid, mask, disp))
+        app.append(_appearance_numpy(t, wp, valid, mask, alpha_s=0.85, lambda_m=0.01, l1=CFG_L1))
+        smooth.append(_smoothness_numpy(disp, t) / 2**s)
+    cfg = LossConfig(alpha_s=0.85, lambda_a=1.3, lambda_r=0.5, lambda_m=0.01, use_mask=True)
+    total, terms = self_supervised_loss(scales, cfg)
+    np.testing.assert_allclose(terms["appearance"], np.mean(app), rtol=1e-4)
+    np.testing.assert_allclose(terms["smoothness"], np.mean(smooth), rtol=1e-4)
+    np.testing.assert_allclose(total, 1.3 * np.mean(app) + 0.5 * np.mean(smooth), rtol=1e-4)
+    # Without MaskNet the mask is ignored (no weighting, no regulariser).
+    no_mask, _ = self_supervised_loss(scales, dataclasses.replace(cfg, use_mask=False))
+    app_nm = [_appearance_numpy(t.target, t.warped, t.valid, l1=CFG_L1) for t in scales]
+    np.testing.assert_allclose(no_mask, 1.3 * np.mean(app_nm) + 0.5 * np.mean(smooth), rtol=1e-4)
 
 
 def test_mask_regulariser_is_cross_entropy_towards_one():
@@ -123,3 +205,34 @@ class LossVariantsTest(chex.TestCase):
 
         g = self.variant(jax.grad(loss))(pose)
         assert np.all(np.isfinite(g))
+
+
+def test_photometric_gradient_matches_central_finite_differences():
+    """d L_a / d pose through the warp, float64, at a pose off the perfect warp (where |.| has its
+    kink at every pixel), with the step checked not to cross a pixel-grid line, flip the sign of
+    a residual, move the validity mask or the (1 - SSIM) / 2 clip."""
+    with enable_x64():
+        src, depth, K, pose = (jnp.asarray(x, jnp.float64) for x in _warp_case())
+        target, _ = inverse_warp(src, depth, pose_vec_to_matrix(pose)[None], K)
+        mask = jnp.asarray(np.random.default_rng(9).uniform(0.5, 1.0, depth.shape))
+        p0 = pose + jnp.array([0.004, -0.003, 0.002, 0.03, 0.02, -0.04])
+
+        def parts(p):
+            warped, v = inverse_warp(src, depth, pose_vec_to_matrix(p)[None], K)
+            loss = appearance_loss(target, warped, v, mask, alpha_s=0.85)
+            s = (1.0 - ssim(warped, target)) / 2.0
+            return loss, (jnp.sign(warped - target), v, (s > 0) & (s < 1))
+
+        f = jax.jit(lambda p: parts(p)[0])
+        kinks = jax.jit(lambda p: parts(p)[1])
+        g = jax.grad(f)(p0)
+        eps = 1e-7
+        k0 = kinks(p0)
+        for i in range(6):
+            e = eps * jnp.eye(6)[i]
+            for k in (kinks(p0 + e), kinks(p0 - e)):
+                for a, b in zip(k, k0):
+                    np.testing.assert_array_equal(a, b)
+            fd = (float(f(p0 + e)) - float(f(p0 - e))) / (2 * eps)
+            np.testing.assert_allclose(float(g[i]), fd, rtol=1e-5, atol=1e-7)
+        assert float(jnp.abs(g).max()) > 1e-2
