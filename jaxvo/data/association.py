@@ -35,7 +35,8 @@ def associate(a: np.ndarray, b: np.ndarray, *, max_dt: float = 0.02, offset: flo
     keep = diff < max_dt
     cand_i, cand_k, diff = cand_i[keep], cand_k[keep], diff[keep]
     used_a, used_b, pairs = np.zeros(len(a), bool), np.zeros(len(b), bool), []
-    for n in np.lexsort((cand_k, cand_i, diff)):
+    # Ties as associate.py's sort of (difference, a, b): by stamp value, not by input position.
+    for n in np.lexsort((cand_k, a[cand_i], diff)):
         i, j = cand_i[n], order[cand_k[n]]
         if not used_a[i] and not used_b[j]:
             used_a[i] = used_b[j] = True
