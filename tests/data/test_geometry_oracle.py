@@ -11,8 +11,7 @@ import numpy as np
 import pytest
 
 from jaxvo.data import open_sequence, poses, synth
-
-warp = pytest.importorskip("jaxvo.geometry.warp")
+from jaxvo.geometry import warp  # first-party: a broken import must fail, not skip
 
 
 def _photometric_error(seq, t, scale=None):

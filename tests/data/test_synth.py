@@ -59,7 +59,11 @@ def test_changing_preset_changes_domain_part_way():
 def test_tum_sequence_has_dropped_frames_and_offset_depth(tum_dir):
     seq = open_sequence(tum_dir)
     gaps = np.diff(seq.stamps)
-    assert np.all(np.abs(gaps - np.round(gaps * 30) / 30) < 2.5e-3) and (np.round(gaps * 30) >= 1).all()
+    slots = np.round(gaps * 30)
+    assert np.all(np.abs(gaps - slots / 30) < 2.5e-3)
+    # 12 frames: one dropped Kinect frame (render.py: frames // 100 + 1), so exactly one gap of
+    # two 1/30 s slots and the other 10 of one.
+    assert sorted(slots.astype(int).tolist()) == [1] * 10 + [2]
     offs = seq.meta["depth_stamps"] - seq.stamps
     assert offs.min() >= 0 and offs.max() < 0.015
 

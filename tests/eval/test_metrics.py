@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import random
+
 import numpy as np
 import pytest
 
@@ -227,15 +229,26 @@ def test_rpe_caps_pairs_with_seeded_sampling():
     full = metrics.rpe(stamps, gt, stamps, est, max_pairs=0)
     assert a["n_pairs"] == 50 and a == b
     assert full["n_pairs"] == n - 101  # pairs (i, i + 100), dropping those ending at n - 1
+    # The 50 are evaluate_rpe.py's random.sample of the 199 pairs (i, i + 100), by hand.
+    chosen = random.Random(0).sample(range(n - 101), 50)
+    err = [inverse(inverse(est[i + 100]) @ est[i]) @ (inverse(gt[i + 100]) @ gt[i]) for i in chosen]
+    trans = np.array([np.linalg.norm(e[:3, 3]) for e in err])
+    assert a["rpe_trans_rmse"] == pytest.approx(np.sqrt(np.mean(trans**2)), rel=1e-12)
+    assert a["rpe_trans_max"] == pytest.approx(trans.max(), rel=1e-12)
 
 
 def test_rpe_drops_pairs_without_ground_truth_nearby():
     stamps = np.arange(200) * 0.05
     gt = synthetic_drive(200, seed=1, speed=0.05)
-    keep = (stamps < 3.0) | (stamps > 6.0)  # a 3 s gap in ground truth
-    r = metrics.rpe(stamps[keep], gt[keep], stamps, gt)
-    all_pairs = metrics.rpe(stamps, gt, stamps, gt)
-    assert 0 < r["n_pairs"] < all_pairs["n_pairs"]
+    gt_stamps = stamps + 0.013  # off the estimate's stamps, so no distance ties the 0.1 s bound
+    keep = (gt_stamps < 3.0) | (gt_stamps > 6.0)  # a 3 s gap in ground truth: kept <= 2.963, >= 6.013
+    r = metrics.rpe(gt_stamps[keep], gt[keep], stamps, gt)
+    all_pairs = metrics.rpe(gt_stamps, gt, stamps, gt)
+    # Pairs (i, i + 20) for i = 0..178 (1 s at 20 Hz; the pair ending at the last stamp dropped).
+    # Ground truth within 2 x 0.05 s covers estimate frames t <= 3.05 (i <= 61) and t >= 5.95
+    # (i >= 119): pairs with both ends covered are i = 0..41 and i = 119..178.
+    assert all_pairs["n_pairs"] == 179
+    assert r["n_pairs"] == 42 + 60
 
 
 def test_associate_is_greedy_one_to_one_within_threshold():
@@ -251,6 +264,40 @@ def test_associate_threshold_is_strict():
     # 0.25 and 0.5 are exact in binary: a difference equal to the threshold is rejected.
     ia, _ = metrics.associate(np.array([0.5, 2.0]), np.array([0.75, 2.125]), max_difference=0.25)
     assert list(ia) == [1]
+
+
+def _sfmlearner_compute_ate(gtruth_xyz, pred_xyz_o):
+    """SfMLearner kitti_eval/pose_evaluation_utils.py `compute_ate`, transcribed."""
+    offset = gtruth_xyz[0] - pred_xyz_o[0]
+    pred_xyz = pred_xyz_o + offset[None, :]
+    scale = np.sum(gtruth_xyz * pred_xyz) / np.sum(pred_xyz**2)
+    alignment_error = pred_xyz * scale - gtruth_xyz
+    rmse = np.sqrt(np.sum(alignment_error**2)) / gtruth_xyz.shape[0]
+    return rmse
+
+
+def _sfmlearner_snippets(gt, est, snippet=5):
+    """SfMLearner's eval_pose.py loop: each 5-frame snippet in its first frame's coordinates."""
+    errors = []
+    for k in range(len(gt) - snippet + 1):
+        g = np.stack([(np.linalg.inv(gt[k]) @ gt[k + i])[:3, 3] for i in range(snippet)])
+        p = np.stack([(np.linalg.inv(est[k]) @ est[k + i])[:3, 3] for i in range(snippet)])
+        errors.append(_sfmlearner_compute_ate(g, p))
+    return np.array(errors)
+
+
+def test_snippet_ate_matches_sfmlearner_compute_ate():
+    gt = synthetic_drive(40, seed=6)
+    # Noisy, at another scale and in another world frame (snippets are local: no effect).
+    est = perturb(gt, seed=7, sigma_t=0.08, sigma_r=0.01)
+    est[:, :3, 3] *= 0.37
+    est = random_rigid(np.random.default_rng(8)) @ est
+    ref = _sfmlearner_snippets(gt, est)
+    r = metrics.snippet_ate(gt, est)
+    assert r["n_snippets"] == len(ref) == 36
+    assert r["ate5_legacy_mean"] == pytest.approx(ref.mean(), rel=1e-9)
+    assert r["ate5_legacy_std"] == pytest.approx(ref.std(), rel=1e-9)
+    assert r["ate5_legacy_mean"] > 1e-3
 
 
 def test_snippet_ate_is_scale_free_and_legacy_divides_rmse_by_sqrt5():
