@@ -4,7 +4,16 @@ import chex
 import jax
 import pytest
 
+from jaxvo.config import override, tiny
 from jaxvo.train import pretrain
+
+# The tiny standard-objective runs of test_pretrain.py and test_resume_exact.py.
+STEPS = 30
+SET = ["train.objective=standard", "train.checkpoint_every=10"]
+
+
+def run_cfg(steps, extra=()):
+    return override(tiny(), SET + [f"train.steps={steps}", *extra])
 
 
 @pytest.fixture(scope="session")
@@ -15,3 +24,11 @@ def step():
     chex.clear_trace_counter()
     counted = chex.assert_max_traces(pretrain.step_fn, n=1)
     return jax.jit(counted, static_argnames=("cfg", "graphdef"), donate_argnums=0)
+
+
+@pytest.fixture(scope="session")
+def full_run(tmp_path_factory, step):
+    """An uninterrupted 30-step run: `(run_dir, final TrainState on the host)`."""
+    run = tmp_path_factory.mktemp("full") / "run"
+    final = pretrain.pretrain(run_cfg(STEPS), run, progress=False, step=step)
+    return run, jax.device_get(final)

@@ -21,7 +21,7 @@ from jaxvo.config import from_dict, override, tiny, to_dict
 from jaxvo.train import checkpoint, parallel, pretrain
 from jaxvo.train import state as state_lib
 
-STEPS, HALF = 30, 20
+STEPS, HALF = 30, 20  # STEPS and SET as the shared `full_run` (conftest.py)
 SET = ["train.objective=standard", "train.checkpoint_every=10"]
 
 
@@ -30,11 +30,11 @@ def _cfg(steps, extra=()):
 
 
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory, step):
-    """`full`: 30 steps at once; `resumed`: 20 steps, then resumed to 30."""
+def runs(tmp_path_factory, step, full_run):
+    """`full`: 30 steps at once (shared, conftest.py); `resumed`: 20 steps, then resumed to 30."""
     root = tmp_path_factory.mktemp("runs")
-    full, resumed = root / "full", root / "resumed"
-    final = pretrain.pretrain(_cfg(STEPS), full, progress=False, step=step)
+    full, final = full_run
+    resumed = root / "resumed"
     pretrain.pretrain(_cfg(HALF), resumed, progress=False, step=step)
     again = pretrain.pretrain(_cfg(STEPS), resumed, progress=False, step=step)
     return {"full": full, "resumed": resumed, "final": jax.device_get(final), "again": jax.device_get(again)}
