@@ -28,6 +28,10 @@ MODELS: dict[str, tuple[str, tuple[str, ...]]] = {
     "meta_virtual": ("virtual_flat", ()),
     "meta_n5": ("town_sunny", ("model.window=5",)),
     "meta_exact": ("town_sunny", ("meta.first_order=False",)),
+    # Fidelity ablations (docs/fidelity.md): D_i, D_{i+1} as sliding windows (stride 1) instead
+    # of disjoint pairs; AdamW-style decoupled weight decay instead of the paper's coupled L2.
+    "meta_sliding": ("town_sunny", ("train.stride=1",)),
+    "meta_decoupled": ("town_sunny", ("train.weight_decay_mode=decoupled",)),
 }
 
 

@@ -91,6 +91,11 @@ class TrainConfig:
     stride: int = 0
     checkpoint_every: int = 1000  # steps
     seed: int = 0
+    # Validation on a held-aside synthetic sequence (jaxvo/train/validate.py): every `val_every`
+    # steps (0: off), `val_frames` frames of town_sunny sequence `val_seq` (not 00-10).
+    val_every: int = 0
+    val_seq: str = "11"
+    val_frames: int = 120
 
 
 @dataclasses.dataclass(frozen=True)
@@ -258,6 +263,8 @@ def validate(cfg: Config) -> Config:
     need(t.steps >= 0, "train.steps", t.steps, "a step count >= 0")
     need(t.stride >= 0, "train.stride", t.stride, "0 (N - 1, disjoint pairs) or a frame count >= 1")
     need(t.checkpoint_every >= 0, "train.checkpoint_every", t.checkpoint_every, "a step count >= 0")
+    need(t.val_every >= 0, "train.val_every", t.val_every, "a step count >= 0 (0: no validation)")
+    need(t.val_frames >= m.window, "train.val_frames", t.val_frames, f"at least the window of {m.window} frames")
     need(a.lr >= 0, "adapt.lr", a.lr, "a rate >= 0")
     need(a.weight_decay >= 0, "adapt.weight_decay", a.weight_decay, "a decay >= 0")
     need(0 <= a.stride <= m.window - 1, "adapt.stride", a.stride,
@@ -280,7 +287,7 @@ def cpu() -> Config:
             pose_channels=(8, 16, 32, 64, 128), pose_kernels=(7, 5, 3, 3, 3), pose_hidden=64,
             mask_channels=(8, 16, 32, 64), mask_kernels=(5, 3, 3, 3), num_scales=4,
         ),
-        train=TrainConfig(batch_size=2, steps=2000, checkpoint_every=200),
+        train=TrainConfig(batch_size=2, steps=2000, checkpoint_every=200, val_every=500),
     )
 
 
@@ -307,7 +314,8 @@ def mini() -> Config:
     return dataclasses.replace(
         t, name="mini",
         meta=dataclasses.replace(t.meta, first_order=True, inner_lr=1e-3),
-        train=dataclasses.replace(t.train, steps=2000, lr=1e-3, lr_halve_every=1000, checkpoint_every=500),
+        train=dataclasses.replace(t.train, steps=2000, lr=1e-3, lr_halve_every=1000, checkpoint_every=500,
+                                  val_every=500),
         adapt=dataclasses.replace(t.adapt, lr=1e-3),
     )
 

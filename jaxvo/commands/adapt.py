@@ -58,6 +58,10 @@ def register(subparsers) -> None:
                    help="TUM camera defaults (default: from the sequence name)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override adapt.* or meta.* settings, e.g. --set adapt.lr=5e-5 --set adapt.stride=2")
+    p.add_argument("--save-depth", action="store_true",
+                   help="write each frame's depth to OUT_DIR/depth/NNNNNN.png (16-bit, KITTI's "
+                   "value / 256 = depth, 0 = invalid, in the network's units; metrics.json's "
+                   "depth.to_metres gives the factor to metres) and depth_preview.png")
     p.add_argument("--json", action="store_true", help="print metrics.json's object on stdout")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
@@ -85,9 +89,15 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--meta-grad applies to --online meta only (got --online {online})")
     first_order = None if args.meta_grad is None else args.meta_grad == "first-order"
     out = args.out or Path("out/adapt") / seq.name
+    depth = DepthWriter(out / "depth") if args.save_depth else None
     metrics = adapt_sequence(seq, cfg, pre.graphdef, pre.params, pre.source_stats, online=online,
                              first_order=first_order, out_dir=out, progress=not args.no_progress,
-                             info={"ckpt": str(args.ckpt), "ckpt_step": pre.step})
+                             info={"ckpt": str(args.ckpt), "ckpt_step": pre.step}, depth_sink=depth)
+    if depth is not None:
+        from jaxvo.eval import to_json as _to_json
+
+        metrics["depth"] = depth.finish(seq, metrics, out)
+        (out / "metrics.json").write_text(_to_json(metrics) + "\n")
     pictures_line = pictures(seq, out, metrics, title=f"{seq.name}: jaxvo adapt, online {online}")
     if args.json:
         print(to_json(metrics))
@@ -96,6 +106,90 @@ def run(args: argparse.Namespace) -> int:
         print(_summary(metrics, out))
         print(pictures_line)
     return 0
+
+
+class DepthWriter:
+    """`depth_sink` of `adapt_sequence`: each frame's depth as a 16-bit PNG, written as it comes.
+
+    Values are KITTI's convention (`png / 256` = depth, 0 = invalid) in the network's units: a
+    monocular network's depth is up to scale. `finish` states the factors to metres: the
+    trajectory's scale-alignment factor (one for the run) and, with true depth, the median of
+    the per-frame median-scaling factors; it also draws `depth_preview.png`.
+    """
+
+    SCALE = 256.0  # PNG value per unit
+
+    def __init__(self, out_dir: Path):
+        self.dir = Path(out_dir)
+        self.dir.mkdir(parents=True, exist_ok=True)
+        self.frames: list[int] = []
+
+    def __call__(self, i: int, depth) -> None:
+        import numpy as np
+
+        from jaxvo.data.image_io import write_depth
+
+        d = np.asarray(depth, np.float32)
+        d = np.where(np.isfinite(d) & (d * self.SCALE < 65535), d, 0.0)
+        write_depth(self.dir / f"{i:06d}.png", d, self.SCALE)
+        self.frames.append(i)
+
+    def finish(self, seq, metrics: dict, out: Path, *, every: int | None = None) -> dict:
+        """The `depth` entry of metrics.json (units, factors, metrics) and the preview sheet."""
+        import numpy as np
+
+        from jaxvo.data.image_io import read_depth
+
+        info = {"dir": str(self.dir), "frames": len(self.frames), "png_scale": self.SCALE,
+                "units": "network units (monocular depth is up to scale)",
+                "to_metres": metrics.get("eval", {}).get("scale"),
+                "to_metres_source": "the trajectory's scale-alignment factor (metrics.json eval.scale)"}
+        if seq.has_depth:
+            from jaxvo.eval.depth import depth_errors
+
+            import cv2
+
+            gts, ests = [], []
+            for i in self.frames:
+                gt = seq.load_depth(i)
+                est = read_depth(self.dir / f"{i:06d}.png", self.SCALE)
+                gts.append(gt)
+                ests.append(cv2.resize(est, (gt.shape[1], gt.shape[0]), interpolation=cv2.INTER_NEAREST))
+            errors = depth_errors(gts, [np.where(e > 0, e, 1e-3) for e in ests], scaling="median")
+            info["errors"] = {k: errors[k] for k in ("abs_rel", "sq_rel", "rmse", "rmse_log", "delta1", "delta2", "delta3")}
+            info["errors_protocol"] = "per-image median scaling against the sequence's true depth, 1e-3..80 m"
+            info["median_scale"] = errors["scale"]
+        try:
+            info["preview"] = str(_depth_preview(seq, self.dir, self.frames, out / "depth_preview.png", every))
+        except Exception as e:  # noqa: BLE001 - a picture must never cost the run its results
+            print(f"warning: depth preview not drawn ({type(e).__name__}: {e})", file=sys.stderr)
+        return info
+
+
+def _depth_preview(seq, depth_dir: Path, frames: list[int], path: Path, every: int | None) -> Path:
+    """A contact sheet: image and coloured depth of every k-th frame (at most 8 rows), via OpenCV."""
+    import cv2
+    import numpy as np
+
+    from jaxvo.data.image_io import read_depth
+
+    every = every or max(1, len(frames) // 8)
+    rows = []
+    for i in frames[::every][:8]:
+        d = read_depth(depth_dir / f"{i:06d}.png", DepthWriter.SCALE)
+        img = cv2.cvtColor(seq.load_image(i), cv2.COLOR_RGB2BGR)
+        img = cv2.resize(img, (d.shape[1] * 2, d.shape[0] * 2), interpolation=cv2.INTER_AREA)
+        disp = np.where(d > 0, 1.0 / np.maximum(d, 1e-6), 0.0)
+        hi = np.percentile(disp[disp > 0], 95) if np.any(disp > 0) else 1.0
+        col = cv2.applyColorMap(np.clip(disp / hi * 255, 0, 255).astype(np.uint8), cv2.COLORMAP_MAGMA)
+        col = cv2.resize(col, (img.shape[1], img.shape[0]), interpolation=cv2.INTER_NEAREST)
+        row = np.concatenate([img, col], 1)
+        cv2.putText(row, f"frame {i}", (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1)
+        rows.append(row)
+    sheet = np.concatenate(rows, 0)
+    if not cv2.imwrite(str(path), sheet):
+        raise OSError(f"{path}: could not write the preview")
+    return path
 
 
 def pictures(seq, out: Path, metrics: dict, *, title: str | None = None) -> str:

@@ -33,7 +33,8 @@ outer update (the paper's reading, lr = alpha = 1e-4), or `adam` at `lr` with th
 betas (0.9, 0.99); either with an optional coupled L2 decay `adapt.weight_decay`. The optimizer
 state lives in `OnlineState`. Each step also reports the size of its update `|theta_{t+1} -
 theta_t|` and, for `meta`, of the inner step `|theta' - theta_t|`, so a run shows whether the
-inner step of Eq. 3 does anything. A non-finite loss or gradient keeps
+inner step of Eq. 3 does anything; and (`meta.align=window`) how far the aligned statistics drift
+from plain LayerNorm's along the sequence (`alignment_drift`, `align_drift` in the metrics). A non-finite loss or gradient keeps
 the previous parameters and optimizer state (`jnp.where` inside the step) and is counted in
 `OnlineState.skips`; a non-finite stream state keeps the previous one. On the host a non-finite
 relative pose is replaced by the last finite one and counted.
@@ -164,11 +165,30 @@ def _distance(a, b) -> jax.Array:
     return optax.tree.norm(jax.tree.map(jnp.subtract, a, b))
 
 
-def _outputs(pose: jax.Array, loss: jax.Array, update=0.0, inner=0.0) -> dict:
-    """What leaves the device each step: relative poses `(N - 1, 4, 4)`, the loss, and the sizes
-    of the update `|theta_{t+1} - theta_t|` and of the inner step `|theta' - theta_t|` (meta)."""
-    return {"T_prev_cur": pose_vec_to_matrix(pose[0]), "loss": loss,
-            "update_norm": jnp.asarray(update, jnp.float32), "inner_norm": jnp.asarray(inner, jnp.float32)}
+def alignment_drift(aux: dict) -> jax.Array:
+    """How far the aligned statistics `F_i` are from plain LayerNorm's `F_hat_i` on the window.
+
+    The mean over normalisation layers of `|mu_i - mu_hat_i| / sigma_hat_i + |log(sigma_i^2 /
+    sigma_hat_i^2)|`: 0 when alignment is plain LN (beta = 1); it grows as the carried (source)
+    statistics pull the normalisation away from the window's own. Per-window alignment only
+    (`meta.align=window`, where both are one value per layer); batch 1.
+    """
+    terms = []
+    for name, hat in aux["observed"].items():
+        f = aux["state"].stats[name]
+        mean, var = jnp.mean(f.mean), jnp.mean(f.var)
+        terms.append(jnp.abs(mean - hat.mean) * jax.lax.rsqrt(hat.var + 1e-12)
+                     + jnp.abs(jnp.log((var + 1e-12) / (hat.var + 1e-12))))
+    return jnp.mean(jnp.stack(terms)) if terms else jnp.float32(0.0)
+
+
+def _outputs(pose: jax.Array, loss: jax.Array, aux: dict, update=0.0, inner=0.0) -> dict:
+    """What leaves the device each step: relative poses `(N - 1, 4, 4)`, the loss, the sizes of
+    the update `|theta_{t+1} - theta_t|` and of the inner step `|theta' - theta_t|` (meta), and
+    the alignment drift of the forward the poses came from."""
+    return {"T_prev_cur": pose_vec_to_matrix(pose[0]), "loss": loss, "depth": aux["depth"][0, ..., 0],
+            "update_norm": jnp.asarray(update, jnp.float32), "inner_norm": jnp.asarray(inner, jnp.float32),
+            "align_drift": alignment_drift(aux)}
 
 
 def _check_window(window: dict, cfg: Config) -> None:
@@ -183,7 +203,7 @@ def _frozen_step(state: OnlineState, window: dict, *, task_kw) -> tuple[OnlineSt
     _check_window(window, task_kw["cfg"])
     loss, aux = task_loss(state.params, state.stream, window, **task_kw)
     stream = _select(_all_finite(aux["state"]), aux["state"], state.stream)
-    return state._replace(stream=stream, step=state.step + 1), _outputs(aux["pose"], loss)
+    return state._replace(stream=stream, step=state.step + 1), _outputs(aux["pose"], loss, aux)
 
 
 def _naive_step(state: OnlineState, window: dict, *, task_kw, opt) -> tuple[OnlineState, dict]:
@@ -193,7 +213,7 @@ def _naive_step(state: OnlineState, window: dict, *, task_kw, opt) -> tuple[Onli
     params, opt_state, skips, size = _update(opt, state, loss, grads, jnp.bool_(True))
     stream = _select(_all_finite(aux["state"]), aux["state"], state.stream)
     new = OnlineState(params, opt_state, stream, state.prev, state.step + 1, skips)
-    return new, _outputs(aux["pose"], loss, size)
+    return new, _outputs(aux["pose"], loss, aux, size)
 
 
 def _meta_step(state: OnlineState, window: dict, *, task_kw, opt, alpha, first_order) -> tuple[OnlineState, dict]:
@@ -204,13 +224,16 @@ def _meta_step(state: OnlineState, window: dict, *, task_kw, opt, alpha, first_o
     (loss, aux), grads = meta_value_and_grad(state.params, state.stream, d_i, window, alpha=alpha,
                                              first_order=first_order, **task_kw)
     pose = jnp.where(first, aux["inner"]["pose"], aux["outer"]["pose"])
+    drift = jnp.where(first, alignment_drift(aux["inner"]), alignment_drift(aux["outer"]))
     loss = jnp.where(first, aux["inner_loss"], loss)
     params, opt_state, skips, size = _update(opt, state, loss, grads, ~first)
     mid = aux["inner"]["state"]  # S_{i+1}: the state before D_{i+1} = W_t
     stream = _select(first | ~_all_finite(mid), state.stream, mid)
     new = OnlineState(params, opt_state, stream, window, state.step + 1, skips)
     inner = jnp.where(first, 0.0, _distance(aux["adapted"], state.params))
-    return new, _outputs(pose, loss, size, inner)
+    out = _outputs(pose, loss, aux["outer"], size, inner)
+    depth = jnp.where(first, aux["inner"]["depth"][0, ..., 0], out["depth"])
+    return new, {**out, "align_drift": drift, "depth": depth}
 
 
 def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) -> Callable:
@@ -224,7 +247,8 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
 
     Returns:
         a jitted function of `(OnlineState, {'images' (1, N, H, W, 3), 'K' (1, 3, 3)})` returning
-        the new state and `{'T_prev_cur' (N - 1, 4, 4), 'loss' ()}`. The state is donated; the
+        the new state and `{'T_prev_cur' (N - 1, 4, 4), 'loss' (), 'depth' (N, H, W) (network
+        units, from the forward the poses came from), 'update_norm', 'inner_norm', 'align_drift'}`. The state is donated; the
         function may be traced only once (`chex.assert_max_traces`, counted per returned
         object); reuse it across sequences of the same config to compile once.
     """
@@ -281,7 +305,8 @@ def _update_sizes(update: list[float], inner: list[float], online: str) -> dict:
 
 def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, online: str | None = None,
                    first_order: bool | None = None, out_dir: str | os.PathLike, step: Callable | None = None,
-                   progress: bool = True, prefetch_buffer: int = 2, info: dict | None = None) -> dict:
+                   progress: bool = True, prefetch_buffer: int = 2, info: dict | None = None,
+                   depth_sink: Callable[[int, np.ndarray], None] | None = None) -> dict:
     """Runs the model over `seq` while it adapts online, writing poses as they are estimated.
 
     Args:
@@ -297,6 +322,9 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
         progress: show a tqdm bar (stderr).
         prefetch_buffer: windows loaded ahead in a background thread.
         info: extra JSON-ready entries for the metrics (e.g. the checkpoint).
+        depth_sink: called as `depth_sink(frame_index, depth (H, W))` once per frame, in order,
+            with the depth (network units) of the forward that gave the frame's pose; the first
+            window gives all its frames, each later one its newest `s`.
 
     Returns:
         the metrics dict also written to `metrics.json`: `frames`, `windows`, `fps` (frames per
@@ -328,7 +356,7 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
     T_w = np.eye(4)
     poses = [T_w]
     last_rel = np.eye(4)
-    step_s, losses, update_norms, inner_norms = [], [], [], []
+    step_s, losses, update_norms, inner_norms, drifts = [], [], [], [], []
     bad_poses = 0
 
     def emit(rel: np.ndarray, frames: np.ndarray, writer) -> None:
@@ -354,7 +382,12 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
             losses.append(float(out["loss"]))
             update_norms.append(float(out["update_norm"]))
             inner_norms.append(float(out["inner_norm"]))
+            drifts.append(float(out["align_drift"]))
             emit(rel if k == 0 else rel[-stride:], win["indices"][1:] if k == 0 else win["indices"][-stride:], writer)
+            if depth_sink is not None:
+                depth = np.asarray(out["depth"])
+                for j in (range(n) if k == 0 else range(n - stride, n)):
+                    depth_sink(int(win["indices"][j]), depth[j])
             bar.update(1)
             if k == 0:
                 bar.set_postfix(compile=f"{step_s[0]:.1f}s")
@@ -369,6 +402,10 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
             step_s.append(time.perf_counter() - t0)
             left = seq.num_frames - 1 - last_end
             emit(rel[-left:], tail["indices"][-left:], writer)
+            if depth_sink is not None:
+                depth = np.asarray(out["depth"])
+                for j in range(n - left, n):
+                    depth_sink(int(tail["indices"][j]), depth[j])
     wall_s = time.perf_counter() - t_start
 
     steady = np.median(step_s[1:]) if len(step_s) > 1 else 0.0
@@ -388,6 +425,8 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
     }
     if online != "none":
         metrics.update(_update_sizes(update_norms, inner_norms, online))
+    if cfg.meta.align == "window":
+        metrics.update(align_drift=drifts, align_drift_median=float(np.median(drifts)))
     if seq.gt_poses is not None:
         result = _evaluation(seq, np.stack(poses))
         keys = ("t_err", "r_err") if result["format"] == "kitti" else ("rpe_trans_rmse",)

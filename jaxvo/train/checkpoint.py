@@ -31,7 +31,8 @@ from jaxvo.train.state import TrainState
 
 CONFIG_FILE = "config.json"
 # Fields that may change between a run and its resumption.
-RESUMABLE_FIELDS = ("name", "train.steps", "train.checkpoint_every")
+RESUMABLE_FIELDS = ("name", "train.steps", "train.checkpoint_every", "train.val_every", "train.val_seq",
+                    "train.val_frames")
 
 
 def record(cfg: Config, data: dict | None = None) -> dict:

@@ -71,6 +71,13 @@ class Progress:
         self.bar.set_postfix(loss=f"{loss:.4f}" if loss is not None else "nan", refresh=False)
         return row
 
+    def log_row(self, row: dict) -> None:
+        """Appends a row as it is (e.g. `{"step", "val": {...}}`, validation), flushed."""
+        clean = lambda v: {k: clean(x) for k, x in v.items()} if isinstance(v, dict) else _plain(v)
+        if self.file:
+            self.file.write(json.dumps(clean(row)) + "\n")
+            self.file.flush()
+
     def close(self) -> None:
         self.bar.close()
         if self.file:

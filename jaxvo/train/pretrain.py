@@ -38,7 +38,7 @@ OBJECTIVES = ("meta", "standard")
 
 def step_config(cfg: Config) -> Config:
     """`cfg` without the loop-only fields, so runs differing only in those share one compile."""
-    train = dataclasses.replace(cfg.train, steps=0, checkpoint_every=0, seed=0)
+    train = dataclasses.replace(cfg.train, steps=0, checkpoint_every=0, seed=0, val_every=0, val_seq="", val_frames=0)
     return dataclasses.replace(cfg, train=train, adapt=type(cfg.adapt)(), name="")
 
 
@@ -133,11 +133,27 @@ def source_sequences(cfg: Config, *, data_root=None, seqs=None, progress: bool =
     return [data.open_sequence(s, data_root=root) for s in seqs], {"root": rec_root, "seqs": seqs}
 
 
+def _validator(cfg: Config, graphdef, run_dir: Path, progress: bool):
+    """`validate(step, state, log)`: runs jaxvo/train/validate.py's check, logs and plots it."""
+    from jaxvo.train import validate as val
+
+    validator = val.Validator(cfg, graphdef, val.validation_sequence(cfg, progress=progress), run_dir / "val")
+
+    def run(i: int, state: TrainState, log: Progress) -> None:
+        params, stats = jax.device_get((state.params, state.source_stats))
+        result = validator(params, stats)
+        log.log_row({"step": i, "val": result})
+        val.plot_curve(run_dir)
+
+    return run
+
+
 def pretrain(cfg: Config, run_dir, *, data_root=None, seqs=None, progress: bool = True, step=None) -> TrainState:
     """Pretrains (or resumes pretraining) into `run_dir` until `cfg.train.steps`.
 
     Writes `config.json`, `metrics.jsonl` and Orbax checkpoints every `train.checkpoint_every`
-    steps and at the end. An existing run directory resumes from its latest checkpoint, data
+    steps and at the end; with `train.val_every`, validation rows in `metrics.jsonl` and
+    `val_curve.png` (jaxvo/train/validate.py). An existing run directory resumes from its latest checkpoint, data
     order included, so a resumed run reaches the parameters of an uninterrupted one.
 
     Args:
@@ -182,6 +198,7 @@ def pretrain(cfg: Config, run_dir, *, data_root=None, seqs=None, progress: bool 
                                       size=(cfg.model.height, cfg.model.width), batch_size=local_b,
                                       seed=seed, skip_batches=start)
         every = max(cfg.train.checkpoint_every, 1)
+        validate = _validator(cfg, graphdef, run_dir, progress) if cfg.train.val_every and jax.process_index() == 0 else None
         with data.prefetch(batches) as it, Progress(run_dir, start=start, total=total,
                                                     show=progress and jax.process_index() == 0,
                                                     write=jax.process_index() == 0) as log:
@@ -190,6 +207,8 @@ def pretrain(cfg: Config, run_dir, *, data_root=None, seqs=None, progress: bool 
                 log.log(i, jax.device_get(metrics))
                 if i % every == 0 or i == total:
                     checkpoint.save(mngr, state, rec)
+                if validate is not None and (i % cfg.train.val_every == 0 or i == total):
+                    validate(i, state, log)
         return state
     finally:
         mngr.close()

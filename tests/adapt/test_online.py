@@ -248,9 +248,19 @@ def test_cli_json(world, tmp_path, capsys):
     out = tmp_path / "adapt"
     argv = ["adapt", "--seq", "09", "--data", str(world.root), "--ckpt", str(run_dir), "--online", "none",
             "--out", str(out), "--json", "--no-progress"]
-    assert main(argv) == 0
+    assert main(argv + ["--save-depth"]) == 0
     printed = json.loads(capsys.readouterr().out)
-    assert printed == json.loads((out / "metrics.json").read_text())
+    saved = json.loads((out / "metrics.json").read_text())
+    assert printed == saved
+    depth = saved["depth"]  # added after the run: the scale factors and the errors
+    from jaxvo.data.image_io import read_depth
+
+    pngs = sorted((out / "depth").glob("*.png"))
+    assert [p.stem for p in pngs] == [f"{i:06d}" for i in range(FRAMES)] and depth["frames"] == FRAMES
+    d = read_depth(pngs[3], 256.0)
+    assert d.shape == (CFG.model.height, CFG.model.width) and np.all(d > 0)
+    assert depth["to_metres"] == saved["eval"]["scale"] and 0 < depth["errors"]["abs_rel"] < 10
+    assert (out / "depth_preview.png").stat().st_size > 0
     assert printed["frames"] == FRAMES and printed["online"] == "none" and printed["ckpt_step"] == int(st.step)
     assert len(read_kitti(out / "poses_kitti.txt")) == FRAMES
 

@@ -161,6 +161,7 @@ def test_window_lstm_state_restarts_every_window(world):
                                    atol=1e-6)
         stream = aux["state"]
     assert all(float(jnp.max(jnp.abs(x))) == 0.0 for x in jax.tree.leaves(state.stream.carry))
+    assert float(out["align_drift"]) > 0  # beta = 0.5: F_s pulls the statistics away from the window's
 
 
 def test_alignment_off_is_beta_one_and_forgets_the_statistics(world):
@@ -177,3 +178,4 @@ def test_alignment_off_is_beta_one_and_forgets_the_statistics(world):
         _, aux = loss(world.params, initial_state(world.stats, cfg, 1)._replace(stats=odd), world.window(k))
         np.testing.assert_allclose(np.asarray(out["T_prev_cur"]), np.asarray(pose_vec_to_matrix(aux["pose"][0])),
                                    atol=1e-6)
+        assert abs(float(out["align_drift"])) < 1e-4  # beta = 1: plain LN over the window

@@ -150,3 +150,16 @@ def test_a_run_recorded_before_a_new_field_existed_still_matches():
     assert checkpoint.differences(old, new) == []
     changed = checkpoint.record(_cfg(5, ["model.norm_eps=0.1"]), {"root": "x", "seqs": ["00"]})
     assert [d.split(":")[0] for d in checkpoint.differences(old, changed)] == ["model.norm_eps"]
+
+
+def test_a_record_made_before_the_fidelity_settings_keeps_its_readings():
+    """Records without `meta.align` / `loss.l1` / ... were made under the old behaviour: they read
+    back with it (config.LEGACY), so such a run does not resume under the new defaults."""
+    new = checkpoint.record(_cfg(5), {"root": "x", "seqs": ["00"]})
+    old = json.loads(json.dumps(new))
+    for section, field in (("meta", "align"), ("meta", "lstm_state"), ("loss", "l1"), ("adapt", "optimizer")):
+        del old["config"][section][field]
+    cfg = from_dict(old["config"])
+    assert (cfg.meta.align, cfg.meta.lstm_state, cfg.loss.l1, cfg.adapt.optimizer) == ("frame", "stream", "mean", "adam")
+    fields = sorted(d.split(":")[0] for d in checkpoint.differences(old, new))
+    assert fields == ["adapt.optimizer", "loss.l1", "meta.align", "meta.lstm_state"]
