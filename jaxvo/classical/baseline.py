@@ -9,8 +9,8 @@ the last relative motion (identity before the first success) and is counted in `
 with its reason. Every step has length 1, so the trajectory's only scale is the evaluation's
 global scale alignment (`align="scale"`, as for the learned model's monocular estimates).
 
-No JAX, except that a sequence with ground truth is evaluated by `jaxvo.meta.online`'s
-`_evaluation` (the same protocol choice as `jaxvo adapt`), whose module imports JAX.
+No JAX: a sequence with ground truth is evaluated by `jaxvo.eval.sequence.evaluate_sequence`,
+the same protocol choice as `jaxvo adapt`.
 """
 
 from __future__ import annotations
@@ -168,11 +168,11 @@ def run_baseline(seq, cfg: BaselineConfig, *, out_dir: str | os.PathLike, progre
         "min_flow_px": cfg.min_flow_px, "max_depth": cfg.max_depth, "opencv": cv2.__version__, **(info or {}),
     }
     if seq.gt_poses is not None:
-        from jaxvo.meta.online import _evaluation  # the protocol choice of `jaxvo adapt`
+        from jaxvo.eval.sequence import evaluate_sequence  # the protocol choice of `jaxvo adapt`
 
         keys = ("rpe_trans_rmse",) if seq.kind == "tum" else ("t_err", "r_err")
         try:
-            result = _evaluation(seq, np.stack(poses))
+            result = evaluate_sequence(seq, np.stack(poses))
         except ValueError as e:  # e.g. every frame failed: a trajectory that never moves has no scale
             metrics.update({k: float("nan") for k in keys + ("ate_rmse",)}, align=None, protocol=None,
                            eval_error=str(e))

@@ -275,20 +275,6 @@ def _peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def _evaluation(seq, est: np.ndarray) -> dict:
-    """The benchmark protocol of the sequence: TUM RPE/ATE by stamps, else KITTI by index."""
-    from jaxvo.eval import Trajectory, evaluate
-
-    gt = np.asarray(seq.gt_poses, np.float64)
-    if seq.kind == "tum":
-        return evaluate(Trajectory(gt, seq.stamps), Trajectory(est, seq.stamps), fmt="tum", align="scale")
-    path = float(np.sum(np.linalg.norm(np.diff(gt[:, :3, 3], axis=0), axis=1)))
-    lengths = None
-    if path < 900.0:  # the devkit's 100..800 m segments need a long path: label shorter ones
-        lengths = tuple(float(x) for x in np.round([path / 4, path / 2], 2) if x > 0) or None
-    return evaluate(gt, est, fmt="kitti", align="scale", lengths=lengths)
-
-
 def _update_sizes(update: list[float], inner: list[float], online: str) -> dict:
     """Per-step `|theta_{t+1} - theta_t|`, and for meta `|theta' - theta_t|` and their ratio
     (the first meta window applies no update and is left out)."""
@@ -428,7 +414,9 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
     if cfg.meta.align == "window":
         metrics.update(align_drift=drifts, align_drift_median=float(np.median(drifts)))
     if seq.gt_poses is not None:
-        result = _evaluation(seq, np.stack(poses))
+        from jaxvo.eval.sequence import evaluate_sequence
+
+        result = evaluate_sequence(seq, np.stack(poses))
         keys = ("t_err", "r_err") if result["format"] == "kitti" else ("rpe_trans_rmse",)
         metrics.update({k: result[k] for k in keys + ("ate_rmse", "align", "protocol")})
         metrics["eval"] = result

@@ -1,0 +1,34 @@
+"""The benchmark protocol of a sequence, chosen from its declared ground-truth format.
+
+A TUM-layout sequence (stamped ground truth, `seq.kind == "tum"`) is scored by stamps with TUM's
+RPE/ATE; every other layout (KITTI, folders and videos with a KITTI pose file) by frame index
+with the KITTI devkit. Both with `scale` alignment: monocular estimates, as in the paper.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from jaxvo.eval.report import evaluate
+from jaxvo.eval.formats import Trajectory
+
+DEVKIT_MIN_PATH = 900.0  # m: the devkit's 100..800 m segments need at least this much path
+
+
+def segment_lengths(gt: np.ndarray) -> tuple[float, ...] | None:
+    """The KITTI segment lengths for a ground-truth path: None (the devkit's 100..800 m) for paths
+    of at least `DEVKIT_MIN_PATH`, else a quarter and a half of the path (labelled NON-STANDARD
+    by the evaluation)."""
+    path = float(np.sum(np.linalg.norm(np.diff(np.asarray(gt)[:, :3, 3], axis=0), axis=1)))
+    if path >= DEVKIT_MIN_PATH:
+        return None
+    return tuple(float(x) for x in np.round([path / 4, path / 2], 2) if x > 0) or None
+
+
+def evaluate_sequence(seq, est: np.ndarray) -> dict:
+    """`jaxvo.eval.evaluate` of the estimate `(T, 4, 4)` against `seq`'s ground truth, by the
+    sequence's declared format (module doc)."""
+    gt = np.asarray(seq.gt_poses, np.float64)
+    if seq.kind == "tum":
+        return evaluate(Trajectory(gt, seq.stamps), Trajectory(est, seq.stamps), fmt="tum", align="scale")
+    return evaluate(gt, est, fmt="kitti", align="scale", lengths=segment_lengths(gt))
