@@ -123,6 +123,7 @@ def sequence(args, size: tuple[int, int]):
 
 def run_one(args, base, size: tuple[int, int], n: int, mode: str) -> dict:
     """One `adapt_sequence` run -> its JSON row."""
+    from jaxvo import config
     from jaxvo.meta.online import adapt_sequence, make_step
 
     cfg0, graphdef, params, stats, init = base
@@ -144,7 +145,7 @@ def run_one(args, base, size: tuple[int, int], n: int, mode: str) -> dict:
     # The first window includes the compile: the first-quarter mark is never before the second.
     q = min(max(len(rss) // 4, 2), len(rss))
     marks = sorted({0, q - 1, len(rss) // 2, (3 * len(rss)) // 4, len(rss) - 1})
-    frames_after = max((len(rss) - q) * cfg.adapt.stride, 1)
+    frames_after = max((len(rss) - q) * config.adapt_stride(cfg), 1)
     growth = rss[-1] - rss[q - 1]
     rising = sum(b > a for a, b in zip(rss[q - 1:], rss[q:]))
     per_frame_kb = 1024 * growth / frames_after
@@ -153,7 +154,7 @@ def run_one(args, base, size: tuple[int, int], n: int, mode: str) -> dict:
     flat = per_frame_kb < FLAT_KB_PER_FRAME or rising <= (len(rss) - q) // 2
     return {
         "bench": "online_fps", "mode": mode, "online": online, "meta_grad": m["meta_grad"], "config": cfg.name,
-        "height": size[0], "width": size[1], "window": n, "stride": cfg.adapt.stride, "frames": m["frames"],
+        "height": size[0], "width": size[1], "window": n, "stride": config.adapt_stride(cfg), "frames": m["frames"],
         "windows": m["windows"], "fps": round(m["fps"], 3), "step_ms": round(m["step_ms"], 2),
         "compile_s": round(m["compile_s"], 2), "wall_s": round(m["wall_s"], 2), "peak_rss_mb": round(m["peak_rss_mb"], 1),
         "rss_q1_mb": round(rss[q - 1], 1), "rss_end_mb": round(rss[-1], 1), "rss_growth_mb": round(growth, 2),
