@@ -15,7 +15,7 @@ import textwrap
 import jax
 import numpy as np
 
-from jaxvo.config import override, tiny
+from jaxvo.config import override, tiny, train_stride
 from jaxvo.train import parallel, pretrain
 from jaxvo.train import state as state_lib
 
@@ -45,7 +45,7 @@ SCRIPT = textwrap.dedent("""
 def fixed_batch(cfg):
     """A deterministic random batch at the config's shapes."""
     rng = np.random.default_rng(0)
-    n, b = cfg.model.window + cfg.train.stride, cfg.train.batch_size
+    n, b = cfg.model.window + train_stride(cfg), cfg.train.batch_size
     images = rng.uniform(0, 1, (b, n, cfg.model.height, cfg.model.width, 3)).astype(np.float32)
     K = np.tile(np.array([[50.0, 0, 48], [0, 50, 16], [0, 0, 1]], np.float32), (b, 1, 1))
     return {"images": images, "K": K}

@@ -17,7 +17,7 @@ import orbax.checkpoint as ocp
 import pytest
 
 from jaxvo import cli
-from jaxvo.config import from_dict, override, tiny, to_dict
+from jaxvo.config import from_dict, override, tiny, to_dict, train_stride
 from jaxvo.train import checkpoint, parallel, pretrain
 from jaxvo.train import state as state_lib
 
@@ -120,7 +120,7 @@ def test_non_finite_batch_skips_the_update(runs, step):
     state = checkpoint.restore(mngr, target, sharding=parallel.replicated(mesh))
     mngr.close()
     before = jax.device_get(state)
-    n = cfg.model.window + cfg.train.stride
+    n = cfg.model.window + train_stride(cfg)
     images = np.full((cfg.train.batch_size, n, cfg.model.height, cfg.model.width, 3), 0.5, np.float32)
     images[0, 1, 3, 4] = np.nan
     K = np.tile(np.array([[50.0, 0, 48], [0, 50, 16], [0, 0, 1]], np.float32), (cfg.train.batch_size, 1, 1))
