@@ -1,4 +1,14 @@
-"""The meta-objective (Eq. 3): finite differences, first-order identity, single trace."""
+"""The meta-objective (Eq. 3) against a hand-built one, finite differences, single trace.
+
+The reference objective `_hand_objective` is written here from `task_loss` and `jax.grad`
+alone (not from `meta_loss` or its aux):
+
+    theta' = theta - alpha grad_theta L(theta, S_i, D_i),   S_{i+1} = state after D_i,
+    f(theta) = L(theta', S_{i+1}, D_{i+1}).
+
+`meta_loss`'s value must equal f, its first-order gradient must equal grad L at theta' with
+S_{i+1} held constant, and its exact gradient must equal central finite differences of f.
+"""
 
 import dataclasses
 import functools
@@ -49,6 +59,15 @@ VARIANTS = {
 }
 
 
+def _hand_objective(params, state, d_i, d_next, *, alpha, **task_kw):
+    """`(f(theta), theta', S_{i+1})` of Eq. 3, built from `task_loss` and `jax.grad` only."""
+    inner = lambda p: task_loss(p, state, d_i, **task_kw)
+    g = jax.grad(lambda p: inner(p)[0])(params)
+    mid_state = inner(params)[1]["state"]
+    adapted = jax.tree.map(lambda p, gi: p - alpha * gi, params, g)
+    return task_loss(adapted, mid_state, d_next, **task_kw)[0], adapted, mid_state
+
+
 @functools.lru_cache(maxsize=None)
 def _f64_problem(variant="full"):
     cfg = VARIANTS[variant]
@@ -60,10 +79,12 @@ def _f64_problem(variant="full"):
         state = jax.tree.map(lambda x: jnp.asarray(x, jnp.float64), state)
         d_i, d_next = _windows(jnp.float64)
         kw = dict(graphdef=graphdef, cfg=cfg, beta=0.5, carry_index=0, alpha=ALPHA)
-        value = jax.jit(lambda p: meta_loss(p, state, d_i, d_next, **kw)[0])
+        # The reference: the hand-built objective, not meta_loss itself.
+        hand = jax.jit(lambda p: _hand_objective(p, state, d_i, d_next, **kw))
+        value = lambda p: hand(p)[0]
         grads = {fo: jax.jit(lambda p, fo=fo: meta_value_and_grad(p, state, d_i, d_next, first_order=fo, **kw))
                  for fo in (False, True)}
-        return params, state, d_i, d_next, kw, value, grads
+        return params, state, d_i, d_next, kw, value, grads, hand
 
 
 @pytest.fixture(scope="module")
@@ -93,9 +114,13 @@ def _dot(a, b):
     "full",
 ])
 def test_exact_meta_gradient_matches_central_finite_differences(variant):
-    params, _, _, _, _, value, grads = _f64_problem(variant)
+    """The exact meta-gradient is the derivative of the hand-built f (central differences)."""
+    params, _, _, _, _, value, grads, _ = _f64_problem(variant)
     with enable_x64():
         (_, _), g = grads[False](params)
+        # f is piecewise smooth (|.|, clips, floor of bilinear sampling, validity masks): a
+        # step of 1e-6 along a unit direction moves each sampling coordinate by far less
+        # than its distance to the next pixel-grid kink at these points.
         eps = 1e-6
         for seed in range(2):
             v = _random_direction(params, seed)
@@ -105,17 +130,35 @@ def test_exact_meta_gradient_matches_central_finite_differences(variant):
             np.testing.assert_allclose(_dot(g, v), fd, rtol=2e-4, atol=1e-9)
 
 
-def test_first_order_gradient_is_outer_gradient_at_adapted_parameters(f64_problem):
-    params, state, d_i, d_next, kw, _, grads = f64_problem
+def test_meta_loss_value_is_hand_built_objective(f64_problem):
+    params, state, d_i, d_next, kw, value, grads, hand = f64_problem
     with enable_x64():
-        (_, aux), g_fo = grads[True](params)
+        loss, aux = jax.jit(lambda p: meta_loss(p, state, d_i, d_next, **kw))(params)
+        f, adapted, mid_state = hand(params)
+        np.testing.assert_allclose(float(loss), float(f), rtol=1e-12)
+        chex.assert_trees_all_close(aux["adapted"], adapted, rtol=1e-10, atol=1e-14)
+        chex.assert_trees_all_close(aux["inner"]["state"], mid_state, rtol=1e-10, atol=1e-14)
+        # The data are such that using D_i for D_{i+1} or skipping the inner step changes f.
         task_kw = {k: v for k, v in kw.items() if k != "alpha"}
-        g_outer = jax.grad(lambda p: task_loss(p, aux["inner"]["state"], d_next, **task_kw)[0])(aux["adapted"])
+        assert abs(float(task_loss(adapted, mid_state, d_i, **task_kw)[0]) - float(f)) > 1e-6
+        assert abs(float(task_loss(params, mid_state, d_next, **task_kw)[0]) - float(f)) > 1e-6
+
+
+def test_first_order_gradient_is_outer_gradient_at_hand_built_adapted_parameters(f64_problem):
+    """First-order MAML: grad_theta' L(theta', S_{i+1}, D_{i+1}) at the hand-built theta', with the
+    inner gradient and S_{i+1} stopped (constants)."""
+    params, state, d_i, d_next, kw, _, grads, hand = f64_problem
+    with enable_x64():
+        (l_fo, _), g_fo = grads[True](params)
+        f, adapted, mid_state = hand(params)
+        task_kw = {k: v for k, v in kw.items() if k != "alpha"}
+        g_outer = jax.jit(jax.grad(lambda q: task_loss(q, mid_state, d_next, **task_kw)[0]))(adapted)
+        np.testing.assert_allclose(float(l_fo), float(f), rtol=1e-12)
         chex.assert_trees_all_close(g_fo, g_outer, rtol=1e-8, atol=1e-12)
 
 
 def test_exact_and_first_order_differ_for_a_nonlinear_model(f64_problem):
-    params, _, _, _, _, value, grads = f64_problem
+    params, _, _, _, _, value, grads, _ = f64_problem
     with enable_x64():
         (_, _), g_ex = grads[False](params)
         (l_fo, _), g_fo = grads[True](params)
@@ -152,7 +195,11 @@ def test_naive_gradient_is_gradient_of_window_loss():
     d_i, _ = _windows(jnp.float32)
     kw = dict(graphdef=graphdef, cfg=MICRO, beta=0.5, carry_index=0)
     (loss, aux), g = jax.jit(functools.partial(naive_value_and_grad, **kw))(params, state, d_i)
+    ref_loss, ref_aux = jax.jit(lambda p: task_loss(p, state, d_i, **kw))(params)
+    ref_g = jax.jit(jax.grad(lambda p: task_loss(p, state, d_i, **kw)[0]))(params)
     assert np.isfinite(float(loss)) and float(loss) > 0
+    np.testing.assert_allclose(float(loss), float(ref_loss), rtol=1e-6)
     assert aux["pose"].shape == (1, MICRO.model.window - 1, 6)
-    assert all(bool(jnp.all(jnp.isfinite(x))) for x in jax.tree.leaves(g))
-
+    np.testing.assert_allclose(aux["pose"], ref_aux["pose"], rtol=1e-5, atol=1e-7)
+    chex.assert_trees_all_close(g, ref_g, rtol=1e-4, atol=1e-8)
+    assert max(float(jnp.max(jnp.abs(x))) for x in jax.tree.leaves(g)) > 1e-6  # not a zero gradient
