@@ -195,8 +195,9 @@ def test_naive_gradient_is_gradient_of_window_loss():
     d_i, _ = _windows(jnp.float32)
     kw = dict(graphdef=graphdef, cfg=MICRO, beta=0.5, carry_index=0)
     (loss, aux), g = jax.jit(functools.partial(naive_value_and_grad, **kw))(params, state, d_i)
-    ref_loss, ref_aux = jax.jit(lambda p: task_loss(p, state, d_i, **kw))(params)
-    ref_g = jax.jit(jax.grad(lambda p: task_loss(p, state, d_i, **kw)[0]))(params)
+    # The reference: jax.grad of task_loss itself (one compile for value and gradient).
+    (ref_loss, ref_aux), ref_g = jax.jit(jax.value_and_grad(
+        lambda p: task_loss(p, state, d_i, **kw), has_aux=True))(params)
     assert np.isfinite(float(loss)) and float(loss) > 0
     np.testing.assert_allclose(float(loss), float(ref_loss), rtol=1e-6)
     assert aux["pose"].shape == (1, MICRO.model.window - 1, 6)
