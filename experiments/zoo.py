@@ -32,6 +32,9 @@ MODELS: dict[str, tuple[str, tuple[str, ...]]] = {
     # of disjoint pairs; AdamW-style decoupled weight decay instead of the paper's coupled L2.
     "meta_sliding": ("town_sunny", ("train.stride=1",)),
     "meta_decoupled": ("town_sunny", ("train.weight_decay_mode=decoupled",)),
+    # monodepth2's smoothness weight (1e-3 on mean-normalised disparity) instead of the paper's
+    # 0.5, which on normalised disparity flattens the depth (docs/fidelity.md).
+    "meta_smooth": ("town_sunny", ("loss.lambda_r=0.001",)),
 }
 
 

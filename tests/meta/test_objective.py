@@ -79,11 +79,15 @@ def _f64_problem(variant="full"):
         state = jax.tree.map(lambda x: jnp.asarray(x, jnp.float64), state)
         d_i, d_next = _windows(jnp.float64)
         kw = dict(graphdef=graphdef, cfg=cfg, beta=0.5, carry_index=0, alpha=ALPHA)
-        # The reference: the hand-built objective, not meta_loss itself.
-        hand = jax.jit(lambda p: _hand_objective(p, state, d_i, d_next, **kw))
+        # The reference: the hand-built objective, not meta_loss itself. Data and state are
+        # arguments of the jitted functions, not captured constants: XLA would constant-fold
+        # the SSIM filters over captured images, which makes the compile many times slower.
+        hand_jit = jax.jit(lambda p, s, a, b: _hand_objective(p, s, a, b, **kw))
+        hand = lambda p: hand_jit(p, state, d_i, d_next)
         value = lambda p: hand(p)[0]
-        grads = {fo: jax.jit(lambda p, fo=fo: meta_value_and_grad(p, state, d_i, d_next, first_order=fo, **kw))
-                 for fo in (False, True)}
+        grad_jit = {fo: jax.jit(lambda p, s, a, b, fo=fo: meta_value_and_grad(p, s, a, b, first_order=fo, **kw))
+                    for fo in (False, True)}
+        grads = {fo: (lambda p, fo=fo: grad_jit[fo](p, state, d_i, d_next)) for fo in (False, True)}
         return params, state, d_i, d_next, kw, value, grads, hand
 
 
@@ -133,7 +137,7 @@ def test_exact_meta_gradient_matches_central_finite_differences(variant):
 def test_meta_loss_value_is_hand_built_objective(f64_problem):
     params, state, d_i, d_next, kw, value, grads, hand = f64_problem
     with enable_x64():
-        loss, aux = jax.jit(lambda p: meta_loss(p, state, d_i, d_next, **kw))(params)
+        loss, aux = jax.jit(lambda p, s, a, b: meta_loss(p, s, a, b, **kw))(params, state, d_i, d_next)
         f, adapted, mid_state = hand(params)
         np.testing.assert_allclose(float(loss), float(f), rtol=1e-12)
         chex.assert_trees_all_close(aux["adapted"], adapted, rtol=1e-10, atol=1e-14)
@@ -152,7 +156,7 @@ def test_first_order_gradient_is_outer_gradient_at_hand_built_adapted_parameters
         (l_fo, _), g_fo = grads[True](params)
         f, adapted, mid_state = hand(params)
         task_kw = {k: v for k, v in kw.items() if k != "alpha"}
-        g_outer = jax.jit(jax.grad(lambda q: task_loss(q, mid_state, d_next, **task_kw)[0]))(adapted)
+        g_outer = jax.jit(jax.grad(lambda q, s, b: task_loss(q, s, b, **task_kw)[0]))(adapted, mid_state, d_next)
         np.testing.assert_allclose(float(l_fo), float(f), rtol=1e-12)
         chex.assert_trees_all_close(g_fo, g_outer, rtol=1e-8, atol=1e-12)
 
@@ -197,7 +201,7 @@ def test_naive_gradient_is_gradient_of_window_loss():
     (loss, aux), g = jax.jit(functools.partial(naive_value_and_grad, **kw))(params, state, d_i)
     # The reference: jax.grad of task_loss itself (one compile for value and gradient).
     (ref_loss, ref_aux), ref_g = jax.jit(jax.value_and_grad(
-        lambda p: task_loss(p, state, d_i, **kw), has_aux=True))(params)
+        lambda p, s, a: task_loss(p, s, a, **kw), has_aux=True))(params, state, d_i)
     assert np.isfinite(float(loss)) and float(loss) > 0
     np.testing.assert_allclose(float(loss), float(ref_loss), rtol=1e-6)
     assert aux["pose"].shape == (1, MICRO.model.window - 1, 6)

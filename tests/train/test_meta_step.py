@@ -82,14 +82,14 @@ def _hand_update(st, batch, graphdef, cfg):
     kw = dict(graphdef=graphdef, cfg=cfg, beta=1.0, carry_index=STRIDE - 1)
 
     @jax.jit
-    def grads(params, source_stats):
-        stream = initial_state(source_stats, cfg, batch["images"].shape[0])
+    def grads(params, source_stats, d_i, d_next):  # data as arguments: no constant folding of the SSIM filters
+        stream = initial_state(source_stats, cfg, d_i["images"].shape[0])
         (inner_loss, inner_aux), g_in = jax.value_and_grad(task_loss, has_aux=True)(params, stream, d_i, **kw)
         adapted = jax.tree.map(lambda p, g: p - alpha * g, params, g_in)
         outer_loss, g = jax.value_and_grad(lambda q: task_loss(q, inner_aux["state"], d_next, **kw)[0])(adapted)
         return inner_loss, outer_loss, g
 
-    inner_loss, outer_loss, g = grads(st.params, st.source_stats)
+    inner_loss, outer_loss, g = grads(st.params, st.source_stats, d_i, d_next)
 
     adam = _find(st.opt_state, optax.ScaleByAdamState)
     t = STEP + 1
