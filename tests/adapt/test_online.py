@@ -176,11 +176,14 @@ def test_interrupted_run_keeps_every_pose_so_far(adapt, world, tmp_path):
     with pytest.raises(RuntimeError, match="camera unplugged"):
         adapt("naive", seq=Altered(world.seq, fail), out=tmp_path)
     out = tmp_path
+    # Every window that ends before frame k was estimated: poses up to the last such window's end.
+    starts = window_starts(FRAMES, N, stride=S)
+    kept = int(max(s + N - 1 for s in starts if s + N - 1 < k)) + 1
     est, tum = read_kitti(out / "poses_kitti.txt"), read_tum(out / "poses_tum.txt")
-    assert len(est) == k and len(tum.poses) == k and np.all(np.isfinite(est))
-    np.testing.assert_allclose(tum.stamps, world.seq.stamps[:k], atol=1e-6)
+    assert len(est) == kept and len(tum.poses) == kept and np.all(np.isfinite(est))
+    np.testing.assert_allclose(tum.stamps, world.seq.stamps[:kept], atol=1e-6)
     _, full, _ = adapt("naive")
-    np.testing.assert_allclose(est, full[:k], atol=1e-9)
+    np.testing.assert_allclose(est, full[:kept], atol=1e-9)
     assert not (out / "metrics.json").exists()
 
 
