@@ -94,10 +94,10 @@ def run(args: argparse.Namespace) -> int:
                              first_order=first_order, out_dir=out, progress=not args.no_progress,
                              info={"ckpt": str(args.ckpt), "ckpt_step": pre.step}, depth_sink=depth)
     if depth is not None:
-        from jaxvo.eval import to_json as _to_json
+        from jaxvo.atomic import write_atomic
 
         metrics["depth"] = depth.finish(seq, metrics, out)
-        (out / "metrics.json").write_text(_to_json(metrics) + "\n")
+        write_atomic(out / "metrics.json", to_json(metrics) + "\n")
     pictures_line = pictures(seq, out, metrics, title=f"{seq.name}: jaxvo adapt, online {online}")
     if args.json:
         print(to_json(metrics))
