@@ -3,7 +3,8 @@ a schedule for a model that does odometry on a 2-core CPU (issue 12's search).
 
 Differences from `cpu`: outer, inner and run-time rates 5e-4 (equal, as in the paper), halved
 every 3,000 steps, 9,000 steps, first-order meta-gradient, decoupled weight decay (coupled L2
-through Adam kills layers whose own gradient is small: docs/fidelity.md). The fidelity readings
+through Adam kills layers whose own gradient is small: docs/fidelity.md), smoothness weight 1e-3
+(0.5 flattens the depth: docs/fidelity.md). The fidelity readings
 are the defaults (disjoint windows, per-window alignment and ConvLSTM state, run-time SGD).
 
 Run:
@@ -19,6 +20,7 @@ def get_config() -> config.Config:
     c = config.cpu()
     return dataclasses.replace(
         c, name="cpu_vo",
+        loss=dataclasses.replace(c.loss, lambda_r=1e-3),
         meta=dataclasses.replace(c.meta, first_order=True, inner_lr=5e-4),
         train=dataclasses.replace(c.train, lr=5e-4, lr_halve_every=3000, steps=9000, checkpoint_every=250,
                                   weight_decay_mode="decoupled"),

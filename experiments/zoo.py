@@ -31,10 +31,12 @@ MODELS: dict[str, tuple[str, tuple[str, ...]]] = {
     # Fidelity ablations (docs/fidelity.md): D_i, D_{i+1} as sliding windows (stride 1) instead
     # of disjoint pairs; AdamW-style decoupled weight decay instead of the paper's coupled L2.
     "meta_sliding": ("town_sunny", ("train.stride=1",)),
-    "meta_decoupled": ("town_sunny", ("train.weight_decay_mode=decoupled",)),
-    # monodepth2's smoothness weight (1e-3 on mean-normalised disparity) instead of the paper's
-    # 0.5, which on normalised disparity flattens the depth (docs/fidelity.md).
-    "meta_smooth": ("town_sunny", ("loss.lambda_r=0.001",)),
+    # The paper's smoothness weight 0.5 (mini uses monodepth2's 1e-3): on mean-normalised
+    # disparity it flattens the depth to a constant (docs/fidelity.md); with AdamW-style
+    # decoupled decay the collapse comes later.
+    "meta_flat": ("town_sunny", ("loss.lambda_r=0.5",)),
+    "standard_flat": ("town_sunny", ("train.objective=standard", "loss.lambda_r=0.5")),
+    "meta_decoupled": ("town_sunny", ("train.weight_decay_mode=decoupled", "loss.lambda_r=0.5")),
 }
 
 

@@ -309,10 +309,12 @@ def mini() -> Config:
     """The miniature experiments' config (`jaxvo demo`, `experiments/`): the `tiny` network with
     a short CPU schedule: 2,000 steps at lr 1e-3 halved every 1,000, first-order meta-gradient.
     The inner rate alpha, the outer rate and the run-time step are equal, as in the paper (all
-    1e-4 there)."""
+    1e-4 there). The smoothness weight is monodepth2's 1e-3, not the paper's 0.5: on
+    mean-normalised disparity 0.5 flattens the depth to a constant (docs/fidelity.md)."""
     t = tiny()
     return dataclasses.replace(
         t, name="mini",
+        loss=dataclasses.replace(t.loss, lambda_r=1e-3),
         meta=dataclasses.replace(t.meta, first_order=True, inner_lr=1e-3),
         train=dataclasses.replace(t.train, steps=2000, lr=1e-3, lr_halve_every=1000, checkpoint_every=500,
                                   val_every=500),
