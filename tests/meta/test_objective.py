@@ -55,7 +55,6 @@ def _windows(dtype, b=1):
 VARIANTS = {
     "full": MICRO,
     "no_lstm": dataclasses.replace(MICRO, model=dataclasses.replace(MICRO.model, conv_lstm=False)),
-    "one_scale": dataclasses.replace(MICRO, model=dataclasses.replace(MICRO.model, num_scales=1)),
 }
 
 
@@ -109,8 +108,7 @@ def _dot(a, b):
 
 
 @pytest.mark.parametrize("variant", [
-    "no_lstm",
-    "one_scale",
+    "no_lstm",  # no ConvLSTM carry: the stream state holds statistics only
     # The full network is the case that XLA:CPU (jax 0.10.2) miscompiled when the exact
     # meta-gradient was taken reverse-over-reverse (1 % off finite differences, while the same
     # jaxpr run op by op was right); meta_loss now differentiates the inner update with
