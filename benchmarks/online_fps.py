@@ -2,7 +2,7 @@
 
 For every resolution `H x W` in `--sizes`, window length `N` in `--windows` and mode in `--modes`
 (`none` frozen, `naive` Eq. 2, `meta_exact` / `meta_first_order` Eq. 3), runs
-`jaxvo.meta.online.adapt_sequence` (what `jaxvo adapt` runs: batch 1, windows
+`jaxvo.run.adapt.adapt_sequence` (what `jaxvo adapt` runs: batch 1, windows
 `{'images' (1, N, H, W, 3), 'K' (1, 3, 3)}` `stride` frames apart, Adam updates, poses written
 per frame, evaluation at the end) over a synthetic `town_fog` sequence 09 of `--frames` frames
 rendered at `H x W`, with random-init weights or `--ckpt`. The step comes from `make_step`, built
@@ -124,7 +124,8 @@ def sequence(args, size: tuple[int, int]):
 def run_one(args, base, size: tuple[int, int], n: int, mode: str) -> dict:
     """One `adapt_sequence` run -> its JSON row."""
     from jaxvo import config
-    from jaxvo.meta.online import adapt_sequence, make_step
+    from jaxvo.meta.online import make_step
+    from jaxvo.run.adapt import adapt_sequence
 
     cfg0, graphdef, params, stats, init = base
     cfg = shaped(cfg0, size, n, args.stride)

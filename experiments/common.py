@@ -1,7 +1,7 @@
 """Shared by the experiment scripts: zoo checkpoints, targets, and the run -> table -> plot path.
 
 Every script pretrains the zoo models it needs (resuming or skipping finished ones, see zoo.py),
-adapts its rows on its targets for each seed with `jaxvo.compare`, and writes
+adapts its rows on its targets for each seed with `jaxvo.run.compare`, and writes
 `experiments/results/<name>.json`, `<name>.md` and `<name>.png`. Adaptation runs already on disk
 (`experiments/out/<name>/...`) are read back, so an interrupted script resumes.
 
@@ -19,7 +19,7 @@ from pathlib import Path
 
 import zoo
 
-from jaxvo import compare
+from jaxvo.run import compare
 from jaxvo.cli import enable_compilation_cache
 
 enable_compilation_cache()  # reruns and scripts sharing a network skip recompiling

@@ -11,7 +11,7 @@ pretrained with sliding windows (`meta_sliding`) and decoupled weight decay (`me
 
 import common
 
-from jaxvo.compare import Row
+from jaxvo.run.compare import Row
 
 GRID = [(opt, stride) for opt in ("sgd", "adam") for stride in ("disjoint", "sliding")]
 STRIDE = {"disjoint": "adapt.stride=0", "sliding": "adapt.stride=1"}

@@ -9,7 +9,7 @@ meta-pretrained model (pretrained at alpha = 1e-4) and raises alpha at run time 
 
 import common
 
-from jaxvo.compare import Row
+from jaxvo.run.compare import Row
 
 ALPHAS = ("1e-4", "1e-3", "1e-2", "1e-1", "1")
 

@@ -7,7 +7,7 @@ accuracy after adaptation on town_sunny 09, 10 and fps.
 
 import common
 
-from jaxvo.compare import Row
+from jaxvo.run.compare import Row
 
 PRETRAINED = {"first-order": "meta", "exact": "meta_exact"}
 

@@ -9,7 +9,7 @@ without both) and the standard-pretrained backbone frozen and with naive online 
 
 import common
 
-from jaxvo.compare import Row
+from jaxvo.run.compare import Row
 from jaxvo.data.synth import presets
 
 FA_OFF = ("meta.feature_align=False",)

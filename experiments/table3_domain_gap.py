@@ -6,7 +6,7 @@ photographic town (town_photo 09, 10: textures, vignetting, noise, other intrins
 
 import common
 
-from jaxvo.compare import Row
+from jaxvo.run.compare import Row
 from jaxvo.data.synth import presets
 
 

@@ -6,7 +6,7 @@
 
 import common
 
-from jaxvo.compare import Row, Target
+from jaxvo.run.compare import Row, Target
 from jaxvo.data.synth import presets
 
 FRAMES = 300  # 10 s at 30 Hz

@@ -5,7 +5,7 @@
 
 import common
 
-from jaxvo.compare import Row
+from jaxvo.run.compare import Row
 
 
 def main() -> None:

@@ -1,11 +1,11 @@
-"""jaxvo.compare: reduction over seeds, the Markdown table and the written provenance."""
+"""jaxvo.run.compare: reduction over seeds, the Markdown table and the written provenance."""
 
 import json
 
 import numpy as np
 import pytest
 
-from jaxvo import compare
+from jaxvo.run import compare
 
 
 def test_mean_spread_matches_numpy_and_skips_missing():

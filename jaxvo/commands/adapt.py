@@ -1,7 +1,7 @@
 """`jaxvo adapt`: run a pretrained model over a sequence while it adapts online (docs/adapt.md).
 
 Thin: parses flags, opens the sequence and the checkpoint, calls
-`jaxvo.meta.online.adapt_sequence`, prints a summary or the metrics JSON.
+`jaxvo.run.adapt.adapt_sequence`, prints a summary or the metrics JSON.
 """
 
 from __future__ import annotations
@@ -62,6 +62,13 @@ def register(subparsers) -> None:
                    help="write each frame's depth to OUT_DIR/depth/NNNNNN.png (16-bit, KITTI's "
                    "value / 256 = depth, 0 = invalid, in the network's units; metrics.json's "
                    "depth.to_metres gives the factor to metres) and depth_preview.png")
+    p.add_argument("--checkpoint-every", type=int, default=50, metavar="K",
+                   help="save the online state to OUT_DIR/state every K windows, for --resume "
+                   "(default 50; 0: never)")
+    p.add_argument("--resume", action="store_true",
+                   help="continue a killed run in OUT_DIR from its last saved online state (the pose "
+                   "files are cut back to it; the result equals an uninterrupted run's); a run "
+                   "directory made with other settings is refused")
     p.add_argument("--json", action="store_true", help="print metrics.json's object on stdout")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
@@ -73,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
     from jaxvo.config import override
     from jaxvo.data import open_sequence
     from jaxvo.eval import to_json
-    from jaxvo.meta.online import adapt_sequence
+    from jaxvo.run.adapt import adapt_sequence
     from jaxvo.train.checkpoint import load_pretrained
 
     for item in args.set:
@@ -89,10 +96,15 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--meta-grad applies to --online meta only (got --online {online})")
     first_order = None if args.meta_grad is None else args.meta_grad == "first-order"
     out = args.out or Path("out/adapt") / seq.name
-    depth = DepthWriter(out / "depth") if args.save_depth else None
+    if args.checkpoint_every < 0:
+        raise UserError(f"--checkpoint-every {args.checkpoint_every}: expected 0 (never) or a number of windows")
+    depth = DepthWriter(out / "depth", keep=args.resume) if args.save_depth else None
     metrics = adapt_sequence(seq, cfg, pre.graphdef, pre.params, pre.source_stats, online=online,
                              first_order=first_order, out_dir=out, progress=not args.no_progress,
-                             info={"ckpt": str(args.ckpt), "ckpt_step": pre.step}, depth_sink=depth)
+                             info={"ckpt": str(args.ckpt), "ckpt_step": pre.step},
+                             depth_sink=depth, checkpoint_every=args.checkpoint_every, resume=args.resume)
+    if depth is not None and metrics["resumed_at"]:
+        depth.keep_first(metrics["frames"])
     if depth is not None:
         from jaxvo.atomic import write_atomic
 
@@ -119,10 +131,16 @@ class DepthWriter:
 
     SCALE = 256.0  # PNG value per unit
 
-    def __init__(self, out_dir: Path):
+    def __init__(self, out_dir: Path, *, keep: bool = False):
+        """`keep`: a resumed run, whose earlier frames' PNGs stay (see `keep_first`)."""
         self.dir = Path(out_dir)
         self.dir.mkdir(parents=True, exist_ok=True)
         self.frames: list[int] = []
+        self._kept = sorted(int(p.stem) for p in self.dir.glob("[0-9]*.png")) if keep else []
+
+    def keep_first(self, count: int) -> None:
+        """A resumed run: the frames `< count` written before the checkpoint count as written."""
+        self.frames = sorted(set(self.frames) | {i for i in self._kept if i < count})
 
     def __call__(self, i: int, depth) -> None:
         import numpy as np

@@ -1,4 +1,4 @@
-"""`jaxvo demo`: the README's main job (see jaxvo/demo.py)."""
+"""`jaxvo demo`: the README's main job (see jaxvo/run/demo.py)."""
 
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from jaxvo.demo import run_demo
+    from jaxvo.run.demo import run_demo
 
     if args.frames < 20:
         raise ValueError(f"--frames {args.frames}: the demo needs at least 20 frames")

@@ -148,6 +148,47 @@ def depth_errors(gts, ests, *, scaling: str = "median", min_depth: float = MIN_D
     }
 
 
+class DepthScore:
+    """A `depth_sink` for `adapt_sequence` that scores each frame's depth as it comes.
+
+    Each frame's estimate (network units, at the model's resolution) is resized to the true
+    depth's size (nearest) and scored with per-image median scaling (`depth_errors`); only the
+    per-image errors are kept, so memory does not grow with the images. Frames without valid
+    true depth are skipped and counted.
+    """
+
+    def __init__(self, seq, *, min_depth: float = MIN_DEPTH, max_depth: float = MAX_DEPTH["kitti"]):
+        if not seq.has_depth:
+            raise ValueError(f"sequence {seq.name}: no true depth to score against")
+        self.seq, self.min_depth, self.max_depth = seq, min_depth, max_depth
+        self.per_image: list[dict] = []
+        self.skipped = 0
+
+    def __call__(self, i: int, depth) -> None:
+        import cv2
+
+        gt = self.seq.load_depth(i)
+        est = np.asarray(depth, np.float32)
+        if est.shape != gt.shape:
+            est = cv2.resize(est, (gt.shape[1], gt.shape[0]), interpolation=cv2.INTER_NEAREST)
+        est = np.where(np.isfinite(est) & (est > 0), est, self.min_depth)
+        if not valid_mask(gt, self.min_depth, self.max_depth).any():
+            self.skipped += 1
+            return
+        r = depth_errors([gt], [est], scaling="median", min_depth=self.min_depth, max_depth=self.max_depth)
+        self.per_image.append({k: r[k] for k in METRICS} | {"scale": r["scale"]})
+
+    def result(self) -> dict:
+        """The `METRICS` as means over the scored frames, with the protocol, counts and scales."""
+        if not self.per_image:
+            return {"protocol": protocol("median", self.min_depth, self.max_depth), "n_images": 0,
+                    "skipped": self.skipped}
+        scales = np.array([p["scale"] for p in self.per_image])
+        return {**{k: float(np.mean([p[k] for p in self.per_image])) for k in METRICS},
+                "protocol": protocol("median", self.min_depth, self.max_depth), "n_images": len(self.per_image),
+                "skipped": self.skipped, "scale": float(np.median(scales)), "scale_std": float(np.std(scales))}
+
+
 def _hw(a: np.ndarray) -> str:
     return "x".join(str(d) for d in a.shape)
 

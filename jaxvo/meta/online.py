@@ -40,23 +40,20 @@ the previous parameters and optimizer state (`jnp.where` inside the step) and is
 relative pose is replaced by the last finite one and counted.
 
 One jit site per mode (`make_step`), traced once (`chex.assert_max_traces`); the online state
-is donated, and poses leave the device each step as NumPy, so memory stays flat.
+is donated, so memory stays flat. This module holds the pure steps only; the host loop over a
+sequence (prefetch, pose files, checkpoints, metrics) is `jaxvo.run.adapt.adapt_sequence`.
 """
 
 from __future__ import annotations
 
 import functools
 import itertools
-import os
-import resource
-import time
-from pathlib import Path
 from typing import Any, Callable, NamedTuple
 
 import chex
 import jax
+import jax.flatten_util
 import jax.numpy as jnp
-import numpy as np
 import optax
 
 from jaxvo.config import Config, adapt_stride
@@ -103,7 +100,7 @@ def make_optimizer(cfg: Config) -> optax.GradientTransformation:
     return optax.chain(optax.add_decayed_weights(a.weight_decay), rule) if a.weight_decay > 0 else rule
 
 
-def _check(cfg: Config, online: str) -> None:
+def check_mode(cfg: Config, online: str) -> None:
     """Validates the mode and the stride against the window length."""
     if online not in MODES:
         raise ValueError(f"online mode {online!r}: expected one of {', '.join(MODES)}")
@@ -124,8 +121,8 @@ def init_online_state(params, source_stats: dict, cfg: Config, *, online: str) -
     Returns:
         the OnlineState.
     """
-    _check(cfg, online)
-    opt_state = () if online == "none" else make_optimizer(cfg).init(params)
+    check_mode(cfg, online)
+    opt_state = () if online == "none" else make_optimizer(cfg).init(_flat(params))
     m = cfg.model
     prev = {}
     if online == "meta":
@@ -138,10 +135,14 @@ def init_online_state(params, source_stats: dict, cfg: Config, *, online: str) -
     return jax.tree.map(lambda x: jnp.array(x, copy=True), state)
 
 
+def _flat(tree) -> jax.Array:
+    """All leaves of a float32 tree as one vector (`ravel_pytree`'s order)."""
+    return jax.flatten_util.ravel_pytree(tree)[0]
+
+
 def _all_finite(tree) -> jax.Array:
-    """True when every leaf of `tree` is finite."""
-    leaves = [jnp.all(jnp.isfinite(x)) for x in jax.tree.leaves(tree)]
-    return jnp.all(jnp.stack(leaves)) if leaves else jnp.bool_(True)
+    """True when every leaf of `tree` is finite (one reduction over the raveled leaves)."""
+    return jnp.all(jnp.isfinite(_flat(tree))) if jax.tree.leaves(tree) else jnp.bool_(True)
 
 
 def _select(pred, a, b):
@@ -150,19 +151,26 @@ def _select(pred, a, b):
 
 
 def _update(opt, state: OnlineState, loss, grads, apply):
-    """Update guarded against non-finite loss/gradients -> (params, opt_state, skips, |update|)."""
-    updates, opt_state = opt.update(grads, state.opt_state, state.params)
-    params = optax.apply_updates(state.params, updates)
-    finite = jnp.isfinite(loss) & _all_finite(grads)
+    """Update guarded against non-finite loss/gradients -> (params, opt_state, skips, |update|).
+
+    The rule runs on the parameters raveled into one vector (the rules are elementwise, so the
+    result is the per-leaf one): one fused update instead of one per leaf, which keeps the
+    compiled step small (about a hundred leaves otherwise give several hundred tiny fusions).
+    """
+    flat, unravel = jax.flatten_util.ravel_pytree(state.params)
+    g = _flat(grads)
+    updates, opt_state = opt.update(g, state.opt_state, flat)
+    finite = jnp.isfinite(loss) & jnp.all(jnp.isfinite(g))
     take = finite & apply
     skips = state.skips + (apply & ~finite).astype(jnp.int32)
-    size = jnp.where(take, optax.tree.norm(updates), 0.0)
-    return _select(take, params, state.params), _select(take, opt_state, state.opt_state), skips, size
+    size = jnp.where(take, jnp.linalg.norm(updates), 0.0)
+    params = unravel(jnp.where(take, optax.apply_updates(flat, updates), flat))
+    return params, _select(take, opt_state, state.opt_state), skips, size
 
 
 def _distance(a, b) -> jax.Array:
     """`|a - b|` over all leaves of two parameter trees."""
-    return optax.tree.norm(jax.tree.map(jnp.subtract, a, b))
+    return jnp.linalg.norm(_flat(a) - _flat(b))
 
 
 def alignment_drift(aux: dict) -> jax.Array:
@@ -252,7 +260,7 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
         function may be traced only once (`chex.assert_max_traces`, counted per returned
         object); reuse it across sequences of the same config to compile once.
     """
-    _check(cfg, online)
+    check_mode(cfg, online)
     task_kw = dict(graphdef=graphdef, cfg=cfg, beta=feature_beta(cfg), carry_index=adapt_stride(cfg) - 1)
     if online == "none":
         body = functools.partial(_frozen_step, task_kw=task_kw)
@@ -268,157 +276,3 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
     # cache keys on, so the same run in a new process must produce the same names.
     body.__name__ = f"{body.func.__name__}[{online}{'/first-order' if first_order else ''}/{next(_STEP_IDS)}]"
     return jax.jit(chex.assert_max_traces(body, n=1), donate_argnums=0)
-
-
-def _peak_rss_mb() -> float:
-    """Peak resident memory of this process (MiB)."""
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-
-
-def _update_sizes(update: list[float], inner: list[float], online: str) -> dict:
-    """Per-step `|theta_{t+1} - theta_t|`, and for meta `|theta' - theta_t|` and their ratio
-    (the first meta window applies no update and is left out)."""
-    first = 1 if online == "meta" else 0
-    up = np.asarray(update[first:], np.float64)
-    out = {"update_norm": up.tolist(), "update_norm_median": float(np.median(up)) if up.size else None}
-    if online == "meta":
-        inn = np.asarray(inner[first:], np.float64)
-        ratio = inn / np.maximum(up, 1e-30)
-        out.update(inner_norm=inn.tolist(), inner_over_update=ratio.tolist(),
-                   inner_over_update_median=float(np.median(ratio)) if ratio.size else None)
-    return out
-
-
-def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, online: str | None = None,
-                   first_order: bool | None = None, out_dir: str | os.PathLike, step: Callable | None = None,
-                   progress: bool = True, prefetch_buffer: int = 2, info: dict | None = None,
-                   depth_sink: Callable[[int, np.ndarray], None] | None = None) -> dict:
-    """Runs the model over `seq` while it adapts online, writing poses as they are estimated.
-
-    Args:
-        seq: a `jaxvo.data.Sequence` (at least `cfg.model.window` frames).
-        cfg: configuration; `cfg.adapt` gives mode, learning rate and stride.
-        graphdef, params, source_stats: the pretrained model (`F_s` for feature alignment).
-        online: 'none', 'naive' or 'meta' (default `cfg.adapt.online`).
-        first_order: meta only: first-order meta-gradient (default `cfg.meta.first_order`).
-        out_dir: where `poses_kitti.txt`, `poses_tum.txt` (flushed per pose) and `metrics.json`
-            are written.
-        step: a step from `make_step` for the same graphdef, cfg and mode (to compile once across
-            runs); built when None.
-        progress: show a tqdm bar (stderr).
-        prefetch_buffer: windows loaded ahead in a background thread.
-        info: extra JSON-ready entries for the metrics (e.g. the checkpoint).
-        depth_sink: called as `depth_sink(frame_index, depth (H, W))` once per frame, in order,
-            with the depth (network units) of the forward that gave the frame's pose; the first
-            window gives all its frames, each later one its newest `s`.
-
-    Returns:
-        the metrics dict also written to `metrics.json`: `frames`, `windows`, `fps` (frames per
-        second of wall time with forward, loss, backward and update, compile excluded),
-        `compile_s`, `wall_s`, `step_ms`, `online`, `meta_grad`, `nonfinite_skips`,
-        `nonfinite_poses`, `loss_mean`, `peak_rss_mb`, and with ground truth `eval` plus its
-        headline numbers (`t_err`, `r_err` or `rpe_trans_rmse`, `ate_rmse`) and `align`.
-    """
-    from tqdm import tqdm
-
-    from jaxvo.data import prefetch, stream_windows, window_starts
-    from jaxvo.eval import TrajectoryWriter, to_json
-
-    online = cfg.adapt.online if online is None else online
-    first_order = cfg.meta.first_order if first_order is None else bool(first_order)
-    _check(cfg, online)
-    n, stride = cfg.model.window, adapt_stride(cfg)
-    size = (cfg.model.height, cfg.model.width)
-    if seq.num_frames < n:
-        raise ValueError(f"sequence {seq.name}: {seq.num_frames} frames, fewer than the window of {n}")
-    step = step or make_step(graphdef, cfg, online=online, first_order=first_order)
-    state = init_online_state(params, source_stats, cfg, online=online)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    starts = window_starts(seq.num_frames, n, stride=stride)
-    last_end = int(starts[-1]) + n - 1
-    stamps = np.asarray(seq.stamps, np.float64)
-
-    T_w = np.eye(4)
-    poses = [T_w]
-    last_rel = np.eye(4)
-    step_s, losses, update_norms, inner_norms, drifts = [], [], [], [], []
-    bad_poses = 0
-
-    def emit(rel: np.ndarray, frames: np.ndarray, writer) -> None:
-        nonlocal T_w, last_rel, bad_poses
-        for T, i in zip(rel, frames):
-            if not np.all(np.isfinite(T)):
-                T, bad_poses = last_rel, bad_poses + 1
-            last_rel = T
-            T_w = T_w @ T
-            poses.append(T_w)
-            writer.write(T_w, stamps[i])
-
-    t_start = time.perf_counter()
-    with TrajectoryWriter(out_dir / "poses_kitti.txt", out_dir / "poses_tum.txt") as writer, \
-            prefetch(stream_windows(seq, n, size=size, stride=stride), prefetch_buffer) as windows, \
-            tqdm(total=len(starts), unit="win", desc=f"adapt {online}", disable=not progress) as bar:
-        writer.write(T_w, stamps[0])
-        for k, win in enumerate(windows):
-            t0 = time.perf_counter()
-            state, out = step(state, {"images": win["images"][None], "K": win["K"][None]})
-            rel = np.asarray(out["T_prev_cur"], np.float64)  # waits for the step
-            step_s.append(time.perf_counter() - t0)
-            losses.append(float(out["loss"]))
-            update_norms.append(float(out["update_norm"]))
-            inner_norms.append(float(out["inner_norm"]))
-            drifts.append(float(out["align_drift"]))
-            emit(rel if k == 0 else rel[-stride:], win["indices"][1:] if k == 0 else win["indices"][-stride:], writer)
-            if depth_sink is not None:
-                depth = np.asarray(out["depth"])
-                for j in (range(n) if k == 0 else range(n - stride, n)):
-                    depth_sink(int(win["indices"][j]), depth[j])
-            bar.update(1)
-            if k == 0:
-                bar.set_postfix(compile=f"{step_s[0]:.1f}s")
-        if last_end < seq.num_frames - 1:  # s > 1: the frames after the last complete window
-            from jaxvo.data import load_window
-
-            tail = load_window(seq, np.arange(seq.num_frames - n, seq.num_frames), size)
-            frozen = make_step(graphdef, cfg, online="none")
-            t0 = time.perf_counter()
-            state, out = frozen(state, {"images": tail["images"][None], "K": tail["K"][None]})
-            rel = np.asarray(out["T_prev_cur"], np.float64)
-            step_s.append(time.perf_counter() - t0)
-            left = seq.num_frames - 1 - last_end
-            emit(rel[-left:], tail["indices"][-left:], writer)
-            if depth_sink is not None:
-                depth = np.asarray(out["depth"])
-                for j in range(n - left, n):
-                    depth_sink(int(tail["indices"][j]), depth[j])
-    wall_s = time.perf_counter() - t_start
-
-    steady = np.median(step_s[1:]) if len(step_s) > 1 else 0.0
-    compile_s = max(step_s[0] - steady, 0.0)
-    finite_losses = [x for x in losses if np.isfinite(x)]
-    metrics: dict = {
-        "sequence": seq.name, "kind": seq.kind, "frames": len(poses), "windows": len(starts),
-        "online": online, "meta_grad": ("first-order" if first_order else "exact") if online == "meta" else None,
-        "fps": len(poses) / max(wall_s - compile_s, 1e-9), "compile_s": compile_s, "wall_s": wall_s,
-        "step_ms": 1e3 * float(steady), "nonfinite_skips": int(state.skips), "nonfinite_poses": bad_poses,
-        "loss_mean": float(np.mean(finite_losses)) if finite_losses else float("nan"),
-        "config": cfg.name, "size": list(size), "window": n, "stride": stride, "lr": cfg.adapt.lr,
-        "optimizer": cfg.adapt.optimizer if online != "none" else None, "beta": feature_beta(cfg),
-        "align": cfg.meta.align, "lstm_state": cfg.meta.lstm_state, "weight_decay": cfg.adapt.weight_decay,
-        "inner_lr": cfg.meta.inner_lr if online == "meta" else None,
-        "peak_rss_mb": _peak_rss_mb(), "device": jax.devices()[0].platform, **(info or {}),
-    }
-    if online != "none":
-        metrics.update(_update_sizes(update_norms, inner_norms, online))
-    if cfg.meta.align == "window":
-        metrics.update(align_drift=drifts, align_drift_median=float(np.median(drifts)))
-    if seq.gt_poses is not None:
-        from jaxvo.eval.sequence import evaluate_sequence
-
-        result = evaluate_sequence(seq, np.stack(poses))
-        keys = ("t_err", "r_err") if result["format"] == "kitti" else ("rpe_trans_rmse",)
-        metrics.update({k: result[k] for k in keys + ("ate_rmse", "align", "protocol")})
-        metrics["eval"] = result
-    (out_dir / "metrics.json").write_text(to_json(metrics) + "\n")
-    return metrics

@@ -54,7 +54,7 @@ class Validator:
 
     def __call__(self, params, source_stats) -> dict:
         from jaxvo.eval.depth import depth_errors
-        from jaxvo.meta.online import adapt_sequence
+        from jaxvo.run.adapt import adapt_sequence
 
         gts, ests = [], []
 

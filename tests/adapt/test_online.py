@@ -11,7 +11,6 @@ import dataclasses
 import json
 import types
 
-import chex
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -21,7 +20,8 @@ from jaxvo import config
 from jaxvo.data import open_sequence, window_starts
 from jaxvo.data.synth import ensure_dataset
 from jaxvo.eval import read_kitti, read_tum
-from jaxvo.meta.online import adapt_sequence, init_online_state, make_step
+from jaxvo.meta.online import init_online_state, make_step
+from jaxvo.run.adapt import adapt_sequence
 from jaxvo.nets import model
 
 CFG = dataclasses.replace(
@@ -192,6 +192,54 @@ def test_interrupted_run_keeps_every_pose_so_far(adapt, world, tmp_path):
     _, full, _ = adapt("naive")
     np.testing.assert_allclose(est, full[:kept], atol=1e-9)
     assert not (out / "metrics.json").exists()
+
+
+@pytest.mark.parametrize("online,first_order", [("naive", False), ("meta", True)])
+def test_killed_run_resumes_to_the_uninterrupted_poses_bit_for_bit(adapt, world, steps, tmp_path, online, first_order):
+    starts = window_starts(FRAMES, N, stride=S)
+    every = 2
+    # A random window never completes (fixed seed: reproducible); the latest save is at or before
+    # it, so the resumed run may redo windows whose poses were already written, and the tail.
+    kill = int(np.random.default_rng(len(online)).integers(every + 1, len(starts)))
+    newest = int(starts[kill]) + N - 1
+
+    def fail(i, img):
+        if i == newest:
+            raise RuntimeError("killed")
+        return img
+
+    def run(seq, **kw):
+        return adapt_sequence(seq, CFG, world.graphdef, world.params, world.stats, online=online,
+                              first_order=first_order, out_dir=tmp_path, step=steps(online, first_order),
+                              progress=False, checkpoint_every=every, **kw)
+
+    with pytest.raises(RuntimeError, match="killed"):
+        run(Altered(world.seq, fail))
+    saved = sorted(int(p.name) for p in (tmp_path / "state").iterdir() if p.name.isdigit())
+    assert saved[-1] == kill // every * every, (kill, saved)
+    written = len(read_kitti(tmp_path / "poses_kitti.txt"))
+    assert written == 1 + kill * S and written >= 1 + saved[-1] * S  # the resume cuts what follows the save
+    m = run(world.seq, resume=True)
+    full_m, _, full_out = adapt(online, first_order)
+    for name in ("poses_kitti.txt", "poses_tum.txt"):
+        assert (tmp_path / name).read_bytes() == (full_out / name).read_bytes(), (name, kill)
+    assert m["resumed_at"] == [saved[-1]] and m["frames"] == FRAMES
+    for key in ("loss_mean", "update_norm", "t_err", "r_err", "nonfinite_skips"):
+        assert m[key] == full_m[key], key
+
+
+def test_resume_with_other_settings_is_refused_naming_the_fields(world, steps, tmp_path):
+    m = adapt_sequence(world.seq, CFG, world.graphdef, world.params, world.stats, online="naive", out_dir=tmp_path,
+                       step=steps("naive"), progress=False, checkpoint_every=2, info={"ckpt": "model-a"})
+    other = config.override(CFG, ["adapt.lr=0.5"])
+    # Refused before anything is compiled or written.
+    with pytest.raises(ValueError, match=r"adapt\.lr: [0-9.e-]+ \(run\) != 0\.5 \(requested\)"):
+        adapt_sequence(world.seq, other, world.graphdef, world.params, world.stats, online="naive",
+                       out_dir=tmp_path, progress=False, resume=True, info={"ckpt": "model-a"})
+    with pytest.raises(ValueError, match=r"data\.ckpt: 'model-a' \(run\) != 'model-b'.*data\.online: 'naive' \(run\) != 'meta'"):
+        adapt_sequence(world.seq, CFG, world.graphdef, world.params, world.stats, online="meta",
+                       out_dir=tmp_path, progress=False, resume=True, info={"ckpt": "model-b"})
+    assert len(read_kitti(tmp_path / "poses_kitti.txt")) == m["frames"]  # the refused resumes lost nothing
 
 
 def _window(seq, start, value=None):

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from jaxvo import config
-from jaxvo.data import load_window, open_sequence, window_starts
+from jaxvo.data import load_window, open_sequence
 from jaxvo.data.synth import ensure_dataset
 from jaxvo.geometry import pose_vec_to_matrix
 from jaxvo.meta.online import feature_beta, init_online_state, make_step

@@ -1,4 +1,4 @@
-"""The classical baseline as a row of `jaxvo.compare` tables (demo, experiments)."""
+"""The classical baseline as a row of `jaxvo.run.compare` tables (demo, experiments)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 
-from jaxvo import compare
+from jaxvo.run import compare
 
 
 def test_classical_row_runs_once_per_target_and_tabulates(tmp_path, monkeypatch):

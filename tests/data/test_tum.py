@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from jaxvo.data import associate, open_sequence, poses, synth
+from jaxvo.data import associate, open_sequence, synth
 from jaxvo.data.camera import FREIBURG, make_K
 from jaxvo.data.tum import open_tum, read_groundtruth
 SIZE = (32, 96)  # as conftest.py

@@ -4,10 +4,9 @@ three online steps compile; the classical row takes a second)."""
 import json
 
 import numpy as np
-import pytest
 
 from jaxvo import cli
-from jaxvo.demo import shipped_model
+from jaxvo.run.demo import shipped_model
 from jaxvo.train.checkpoint import load_pretrained
 
 
@@ -29,12 +28,15 @@ def test_demo_runs_the_three_modes(tmp_path, monkeypatch, capsys):
     for s in doc["summary"]:
         cell = s["targets"]["town_fog/09"]
         assert np.isfinite(cell["t_err"]["mean"]) and np.isfinite(cell["r_err"]["mean"]) and cell["fps"]["mean"] > 0
+        # Depth against the renderer's true depth for the learned rows; none for the classical one.
+        assert (0 < cell["abs_rel"]["mean"] < 10) if s["online"] != "classical" else cell["abs_rel"]["n"] == 0
     for r in doc["runs"]:
         assert r["align"] == "scale"
         lines = (out / "runs" / r["dir"].split("/runs/")[1] / "poses_kitti.txt").read_text().splitlines()
         assert len(lines) == 24 and all(len(line.split()) == 12 for line in lines)
     assert (out / "trajectories.png").stat().st_size > 10_000
     assert "| frozen (none) | none |" in (out / "demo.md").read_text()
+    assert "town_fog/09 depth abs rel" in text and "per-image median scaling" in text
 
 
 def test_demo_rejects_conflicting_flags(capsys):

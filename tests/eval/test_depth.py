@@ -247,3 +247,41 @@ def test_rendered_depth_against_a_perturbed_copy(rendered, tmp_path, capsys):
     r = json.loads(out)
     assert code == 0 and r["scale"] == pytest.approx(1 / 3, rel=0.02)
     assert 0.02 < r["abs_rel"] < 0.06 and r["delta1"] == 1.0  # |noise| <= 10 %: every ratio < 1.25
+
+
+class _DepthSeq:
+    """A sequence stand-in with true depth: what `DepthScore` reads."""
+
+    name, has_depth = "fake", True
+
+    def __init__(self, gts):
+        self.gts = gts
+
+    def load_depth(self, i):
+        return self.gts[i]
+
+
+def test_depth_score_streams_the_same_errors_as_depth_errors(random_set):
+    gts, ests = random_set
+    score = depth.DepthScore(_DepthSeq(gts))
+    for i, est in enumerate(ests):
+        score(i, est.astype(np.float32))
+    ref = depth.depth_errors(gts, [e.astype(np.float32) for e in ests])
+    r = score.result()
+    assert r["n_images"] == 3 and r["skipped"] == 0
+    for k in depth.METRICS:
+        assert r[k] == pytest.approx(ref[k], rel=1e-6), k
+
+
+def test_depth_score_resizes_to_the_true_depth_and_skips_empty_frames():
+    gt = np.full((8, 12), 10.0)
+    gt[:, :6] = 20.0
+    est = np.array([[2.0, 1.0]], np.float32).repeat(4, 0)[:, [0] * 3 + [1] * 3]  # (4, 6): half scale
+    score = depth.DepthScore(_DepthSeq([gt, np.zeros_like(gt)]))
+    score(0, est)  # nearest upsampling: 20 m <- 2, 10 m <- 1; median scaling makes it exact
+    score(1, est)
+    r = score.result()
+    assert r["n_images"] == 1 and r["skipped"] == 1 and r["abs_rel"] == pytest.approx(0.0, abs=1e-12)
+    assert r["delta1"] == 1.0 and "median" in r["protocol"]
+    with pytest.raises(ValueError, match="no true depth"):
+        depth.DepthScore(type("S", (), {"name": "x", "has_depth": False})())

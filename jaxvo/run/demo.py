@@ -10,7 +10,8 @@
    writing the trajectories in KITTI and TUM formats as they are estimated;
    and the classical baseline (`jaxvo baseline`: KLT + essential matrix) on the same images, or
    on the same sequences rendered at `--baseline-size`;
-4. prints the table of t_err / r_err per mode (KITTI protocol, named alignment) and writes it as
+4. prints the table of t_err / r_err and depth abs rel per mode (KITTI protocol, named
+   alignment; depth against the renderer's true depth, median scaling) and writes it as
    JSON and Markdown, with a trajectory plot of the rows against ground truth.
 """
 
@@ -62,7 +63,7 @@ def run_demo(out: Path, *, ckpt: str | Path | None = None, pretrain: bool = Fals
             images, so every row sees the same frames).
         progress: progress bars.
     """
-    from jaxvo import compare
+    from jaxvo.run import compare
     from jaxvo.train.checkpoint import load_pretrained
 
     t0 = time.perf_counter()
@@ -113,6 +114,9 @@ def run_demo(out: Path, *, ckpt: str | Path | None = None, pretrain: bool = Fals
     align = next((r["align"] for r in records if r.get("align")), "scale")
     print(f"t_err in %, r_err in deg/100 m, trajectories aligned by '{align}' (monocular scale); "
           f"protocol: {records[0].get('protocol')}")
+    if any("abs_rel" in r for r in records):
+        print("depth abs rel: each frame's depth against the renderer's true depth, per-image median "
+              "scaling (monodepth2's protocol, 1e-3..80 m), averaged over frames")
     print(f"wrote {mpath}, {jpath}, {plot} and the trajectories under {out / 'runs'} ({wall / 60:.1f} min)")
     return {"summary": summary, "records": records, "table": mpath, "plot": plot}
 

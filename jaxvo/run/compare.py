@@ -3,7 +3,7 @@
 The harness of `jaxvo demo` and the scripts in `experiments/`. A `Row` names a pretrained model
 (one checkpoint per seed), an online mode (`none`, `naive`, `meta`, exact or first-order) and
 run-time overrides (e.g. `meta.feature_align=False`); `run_rows` adapts each row on each target
-sequence with `jaxvo.meta.online.adapt_sequence` (poses written as they are estimated, the
+sequence with `jaxvo.run.adapt.adapt_sequence` (poses written as they are estimated, the
 benchmark protocol of the sequence applied), compiling each distinct step once per process.
 A classical row (`baseline_row`, online mode `classical`) runs `jaxvo.classical.run_baseline`
 instead: no checkpoint, deterministic, so once per target (under the first seed), on the
@@ -112,7 +112,6 @@ def run_rows(rows: Sequence[Row], targets: Sequence[Target], seeds: Sequence[int
         metrics>, align, protocol, dir}`.
     """
     from jaxvo.config import override
-    from jaxvo.meta.online import adapt_sequence
     from jaxvo.train.checkpoint import load_pretrained
 
     out_dir = Path(out_dir)
@@ -143,19 +142,35 @@ def run_rows(rows: Sequence[Row], targets: Sequence[Target], seeds: Sequence[int
                         first_order = cfg.meta.first_order if row.first_order is None else row.first_order
                     log(f"[{len(records) + 1}/{total}] {row.label}, seed {seed}, {target.name}")
                     step = steps.get(pre.graphdef, cfg, row.online, first_order)
-                    m = adapt_sequence(seqs[target], cfg, pre.graphdef, pre.params, pre.source_stats,
-                                       online=row.online, first_order=first_order, out_dir=run_dir,
-                                       step=step, progress=progress,
-                                       info={"ckpt": str(row.ckpt(seed)), "ckpt_step": pre.step,
-                                             "overrides": list(row.overrides)})
+                    m = _run_learned(row, seed, seqs[target], cfg, pre, first_order, run_dir, step, progress)
                 rec = {"label": row.label, "seed": seed, "target": target.name, "kind": m["kind"],
                        "online": m.get("online", CLASSICAL), "meta_grad": m.get("meta_grad"), "fps": m["fps"],
                        "step_ms": m["step_ms"], "compile_s": m.get("compile_s", 0.0), "align": m.get("align"),
                        "protocol": m.get("protocol"), "dir": str(run_dir),
                        **{k: m[k] for k in headline_keys(m["kind"]) if k in m}}
+                if m.get("depth", {}).get("abs_rel") is not None:
+                    rec["abs_rel"] = m["depth"]["abs_rel"]
                 records.append(rec)
                 log("      " + _brief(rec))
     return records
+
+
+def _run_learned(row: Row, seed: int, seq, cfg, pre, first_order: bool, run_dir: Path, step, progress: bool) -> dict:
+    """One learned row on one target; with true depth, each frame's depth is scored as it comes
+    (`DepthScore`: per-image median scaling) into metrics.json's `depth`."""
+    from jaxvo.atomic import write_atomic
+    from jaxvo.eval import to_json
+    from jaxvo.eval.depth import DepthScore
+    from jaxvo.run.adapt import adapt_sequence
+
+    score = DepthScore(seq) if seq.has_depth else None
+    m = adapt_sequence(seq, cfg, pre.graphdef, pre.params, pre.source_stats, online=row.online,
+                       first_order=first_order, out_dir=run_dir, step=step, progress=progress, depth_sink=score,
+                       info={"ckpt": str(row.ckpt(seed)), "ckpt_step": pre.step, "overrides": list(row.overrides)})
+    if score is not None:
+        m["depth"] = score.result()
+        write_atomic(run_dir / "metrics.json", to_json(m) + "\n")
+    return m
 
 
 def _run_classical(row: Row, target: Target, seqs: dict, run_dir: Path, progress: bool) -> dict:
@@ -168,7 +183,7 @@ def _run_classical(row: Row, target: Target, seqs: dict, run_dir: Path, progress
 
 
 def _brief(rec: dict) -> str:
-    keys = headline_keys(rec["kind"])
+    keys = headline_keys(rec["kind"]) + ("abs_rel",)
     vals = ", ".join(f"{k} {rec[k]:.3f}" for k in keys if rec.get(k) is not None)
     return f"{vals}, {rec['fps']:.1f} fps"
 
@@ -194,7 +209,8 @@ def summarise(rows: Sequence[Row], records: Sequence[dict]) -> list[dict]:
         cells = {}
         for target in dict.fromkeys(r["target"] for r in mine):
             rs = [r for r in mine if r["target"] == target]
-            cells[target] = {k: mean_spread(r.get(k) for r in rs) for k in headline_keys(rs[0]["kind"]) + ("fps",)}
+            depth = ("abs_rel",) if any("abs_rel" in r for r in records if r["target"] == target) else ()
+            cells[target] = {k: mean_spread(r.get(k) for r in rs) for k in headline_keys(rs[0]["kind"]) + depth + ("fps",)}
             cells[target]["seeds"] = sorted(r["seed"] for r in rs)
         out.append({"label": row.label, "online": row.online, "columns": dict(row.columns),
                     "first_order": row.first_order, "overrides": list(row.overrides), "targets": cells})
@@ -209,7 +225,7 @@ def _cell(s: dict | None, digits: int, n_max: int = 1) -> str:
 
 
 _UNITS = {"t_err": ("t_err %", 2), "r_err": ("r_err °/100m", 2), "rpe_trans_rmse": ("RPE m/s", 4),
-          "ate_rmse": ("ATE m", 3), "fps": ("fps", 1)}
+          "ate_rmse": ("ATE m", 3), "abs_rel": ("depth abs rel", 3), "fps": ("fps", 1)}
 
 
 def markdown(summary: Sequence[dict]) -> str:

@@ -1,0 +1,1 @@
+"""The application layer: host loops over sequences (online adaptation, its checkpoints)."""

@@ -1,0 +1,230 @@
+"""The host loop of online adaptation: a pretrained model over a sequence, poses as they come.
+
+`adapt_sequence` feeds the windows of a sequence (prefetched in a thread) to one jitted step of
+`jaxvo.meta.online` (`none`, `naive` Eq. 2, `meta` Eq. 3), chains the relative poses into
+`poses_kitti.txt` / `poses_tum.txt` (flushed per pose, so a crash keeps every pose so far),
+evaluates against ground truth where the sequence has it, and writes `metrics.json`. With
+`checkpoint_every = K` it saves the online state every K windows (`jaxvo.run.resume`), and
+`resume=True` continues a killed run from its last save: the pose files are cut back to that
+point, and the rest of the run is the uninterrupted run's, bit for bit on CPU.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import resource
+import time
+from pathlib import Path
+from typing import Callable
+
+import jax
+import numpy as np
+
+from jaxvo.config import Config, adapt_stride
+from jaxvo.meta.online import check_mode, feature_beta, init_online_state, make_step
+
+
+def _peak_rss_mb() -> float:
+    """Peak resident memory of this process (MiB)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def _update_sizes(update: list[float], inner: list[float], online: str) -> dict:
+    """Per-step `|theta_{t+1} - theta_t|`, and for meta `|theta' - theta_t|` and their ratio
+    (the first meta window applies no update and is left out)."""
+    first = 1 if online == "meta" else 0
+    up = np.asarray(update[first:], np.float64)
+    out = {"update_norm": up.tolist(), "update_norm_median": float(np.median(up)) if up.size else None}
+    if online == "meta":
+        inn = np.asarray(inner[first:], np.float64)
+        ratio = inn / np.maximum(up, 1e-30)
+        out.update(inner_norm=inn.tolist(), inner_over_update=ratio.tolist(),
+                   inner_over_update_median=float(np.median(ratio)) if ratio.size else None)
+    return out
+
+
+def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, online: str | None = None,
+                   first_order: bool | None = None, out_dir: str | os.PathLike, step: Callable | None = None,
+                   progress: bool = True, prefetch_buffer: int = 2, info: dict | None = None,
+                   depth_sink: Callable[[int, np.ndarray], None] | None = None,
+                   checkpoint_every: int = 0, resume: bool = False) -> dict:
+    """Runs the model over `seq` while it adapts online, writing poses as they are estimated.
+
+    Args:
+        seq: a `jaxvo.data.Sequence` (at least `cfg.model.window` frames).
+        cfg: configuration; `cfg.adapt` gives mode, learning rate and stride.
+        graphdef, params, source_stats: the pretrained model (`F_s` for feature alignment).
+        online: 'none', 'naive' or 'meta' (default `cfg.adapt.online`).
+        first_order: meta only: first-order meta-gradient (default `cfg.meta.first_order`).
+        out_dir: where `poses_kitti.txt`, `poses_tum.txt` (flushed per pose) and `metrics.json`
+            are written.
+        step: a step from `make_step` for the same graphdef, cfg and mode (to compile once across
+            runs); built when None.
+        progress: show a tqdm bar (stderr).
+        prefetch_buffer: windows loaded ahead in a background thread.
+        info: extra JSON-ready entries for the metrics (e.g. the checkpoint, `ckpt`); they are
+            part of the run's record, so a resume with another model is refused.
+        depth_sink: called as `depth_sink(frame_index, depth (H, W))` once per frame, in order,
+            with the depth (network units) of the forward that gave the frame's pose; the first
+            window gives all its frames, each later one its newest `s`. A resumed run calls it
+            for the frames after its checkpoint only.
+        checkpoint_every: save the online state to `out_dir/state` every this many windows
+            (`jaxvo.run.resume`; 0: never).
+        resume: continue from the latest checkpoint in `out_dir/state` (from the start when there
+            is none): the pose files are cut back to it, and the run goes on exactly as an
+            uninterrupted one.
+
+    Returns:
+        the metrics dict also written to `metrics.json`: `frames`, `windows`, `fps` (frames per
+        second of wall time with forward, loss, backward and update, compile excluded),
+        `compile_s`, `wall_s`, `step_ms`, `online`, `meta_grad`, `nonfinite_skips`,
+        `nonfinite_poses`, `loss_mean`, `peak_rss_mb`, `resumed_at` (windows), and with ground
+        truth `eval` plus its headline numbers (`t_err`, `r_err` or `rpe_trans_rmse`,
+        `ate_rmse`) and `align`.
+
+    Raises:
+        ValueError: a resume whose saved record differs from this run's (the fields named), or
+            pose files shorter than the checkpoint.
+    """
+    from tqdm import tqdm
+
+    from jaxvo.data import prefetch, stream_windows, window_starts
+    from jaxvo.eval import TrajectoryWriter, to_json
+    from jaxvo.run.resume import Checkpoints, HostState
+    from jaxvo.train.checkpoint import record
+
+    online = cfg.adapt.online if online is None else online
+    first_order = cfg.meta.first_order if first_order is None else bool(first_order)
+    check_mode(cfg, online)
+    n, stride = cfg.model.window, adapt_stride(cfg)
+    size = (cfg.model.height, cfg.model.width)
+    if seq.num_frames < n:
+        raise ValueError(f"sequence {seq.name}: {seq.num_frames} frames, fewer than the window of {n}")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    run = {"sequence": seq.name, "frames": seq.num_frames, "online": online,
+           "meta_grad": ("first-order" if first_order else "exact") if online == "meta" else None, **(info or {})}
+    ckpts = Checkpoints(out_dir, record(cfg, run), every=checkpoint_every, resume=resume)
+    state = init_online_state(params, source_stats, cfg, online=online)
+    restored, host = ckpts.latest(state) if resume else (None, None)
+    if restored is not None:
+        state = restored
+        host.resumed_at.append(host.windows)
+        poses = list(_cut_pose_files(out_dir, host.poses))
+    else:
+        host, poses = HostState(), []
+    step = step or make_step(graphdef, cfg, online=online, first_order=first_order)
+    starts = window_starts(seq.num_frames, n, stride=stride)
+    last_end = int(starts[-1]) + n - 1
+    stamps = np.asarray(seq.stamps, np.float64)
+    last_rel = np.asarray(host.last_rel, np.float64)
+
+    def emit(rel: np.ndarray, frames: np.ndarray, writer) -> None:
+        nonlocal last_rel
+        for T, i in zip(rel, frames):
+            if not np.all(np.isfinite(T)):
+                T = last_rel
+                host.bad_poses += 1
+            last_rel = T
+            poses.append(poses[-1] @ T)
+            writer.write(poses[-1], stamps[i])
+
+    t_start = time.perf_counter()
+    windows = stream_windows(seq, n, size=size, stride=stride, start=int(starts[host.windows])) \
+        if host.windows < len(starts) else iter(())
+    try:
+        with TrajectoryWriter(out_dir / "poses_kitti.txt", out_dir / "poses_tum.txt", append=bool(poses)) as writer, \
+                prefetch(windows, prefetch_buffer) as windows, \
+                tqdm(total=len(starts), initial=host.windows, unit="win", desc=f"adapt {online}",
+                     disable=not progress) as bar:
+            if not poses:
+                poses.append(np.eye(4))
+                writer.write(poses[0], stamps[0])
+            for k, win in enumerate(windows, start=host.windows):
+                t0 = time.perf_counter()
+                state, out = step(state, {"images": win["images"][None], "K": win["K"][None]})
+                rel = np.asarray(out["T_prev_cur"], np.float64)  # waits for the step
+                host.step_s.append(time.perf_counter() - t0)
+                host.losses.append(float(out["loss"]))
+                host.update_norms.append(float(out["update_norm"]))
+                host.inner_norms.append(float(out["inner_norm"]))
+                host.drifts.append(float(out["align_drift"]))
+                emit(rel if k == 0 else rel[-stride:], win["indices"][1:] if k == 0 else win["indices"][-stride:], writer)
+                if depth_sink is not None:
+                    depth = np.asarray(out["depth"])
+                    for j in (range(n) if k == 0 else range(n - stride, n)):
+                        depth_sink(int(win["indices"][j]), depth[j])
+                host.windows, host.poses, host.last_rel = k + 1, len(poses), last_rel.tolist()
+                ckpts.maybe_save(state, dataclasses.replace(host, wall_s=host.wall_s + time.perf_counter() - t_start))
+                bar.update(1)
+                if len(host.step_s) == 1:
+                    bar.set_postfix(compile=f"{host.step_s[0]:.1f}s")
+            if last_end < seq.num_frames - 1:  # s > 1: the frames after the last complete window
+                from jaxvo.data import load_window
+
+                tail = load_window(seq, np.arange(seq.num_frames - n, seq.num_frames), size)
+                frozen = make_step(graphdef, cfg, online="none")
+                t0 = time.perf_counter()
+                state, out = frozen(state, {"images": tail["images"][None], "K": tail["K"][None]})
+                rel = np.asarray(out["T_prev_cur"], np.float64)
+                host.step_s.append(time.perf_counter() - t0)
+                left = seq.num_frames - 1 - last_end
+                emit(rel[-left:], tail["indices"][-left:], writer)
+                if depth_sink is not None:
+                    depth = np.asarray(out["depth"])
+                    for j in range(n - left, n):
+                        depth_sink(int(tail["indices"][j]), depth[j])
+    finally:
+        ckpts.close()
+    wall_s = host.wall_s + time.perf_counter() - t_start
+
+    step_s = host.step_s
+    steady = np.median(step_s[1:]) if len(step_s) > 1 else 0.0
+    compile_s = max(step_s[0] - steady, 0.0) if step_s else 0.0
+    finite_losses = [x for x in host.losses if np.isfinite(x)]
+    metrics: dict = {
+        "sequence": seq.name, "kind": seq.kind, "frames": len(poses), "windows": len(starts),
+        "online": online, "meta_grad": run["meta_grad"],
+        "fps": len(poses) / max(wall_s - compile_s, 1e-9), "compile_s": compile_s, "wall_s": wall_s,
+        "step_ms": 1e3 * float(steady), "nonfinite_skips": int(state.skips), "nonfinite_poses": host.bad_poses,
+        "loss_mean": float(np.mean(finite_losses)) if finite_losses else float("nan"),
+        "config": cfg.name, "size": list(size), "window": n, "stride": stride, "lr": cfg.adapt.lr,
+        "optimizer": cfg.adapt.optimizer if online != "none" else None, "beta": feature_beta(cfg),
+        "align": cfg.meta.align, "lstm_state": cfg.meta.lstm_state, "weight_decay": cfg.adapt.weight_decay,
+        "inner_lr": cfg.meta.inner_lr if online == "meta" else None, "resumed_at": host.resumed_at,
+        "peak_rss_mb": _peak_rss_mb(), "device": jax.devices()[0].platform, **(info or {}),
+    }
+    if online != "none":
+        metrics.update(_update_sizes(host.update_norms, host.inner_norms, online))
+    if cfg.meta.align == "window":
+        metrics.update(align_drift=host.drifts, align_drift_median=float(np.median(host.drifts)))
+    if seq.gt_poses is not None:
+        from jaxvo.eval.sequence import evaluate_sequence
+
+        result = evaluate_sequence(seq, np.stack(poses))
+        keys = ("t_err", "r_err") if result["format"] == "kitti" else ("rpe_trans_rmse",)
+        metrics.update({k: result[k] for k in keys + ("ate_rmse", "align", "protocol")})
+        metrics["eval"] = result
+    from jaxvo.atomic import write_atomic
+
+    write_atomic(out_dir / "metrics.json", to_json(metrics) + "\n")
+    return metrics
+
+
+def _cut_pose_files(out_dir: Path, count: int) -> np.ndarray:
+    """Cuts `poses_kitti.txt` and `poses_tum.txt` back to their first `count` poses (atomically)
+    and returns those poses, read back exactly (the files hold float64's shortest repr)."""
+    from jaxvo.atomic import write_atomic
+    from jaxvo.eval import read_kitti
+
+    kitti, tum = out_dir / "poses_kitti.txt", out_dir / "poses_tum.txt"
+    for path in (kitti, tum):
+        lines = path.read_text(encoding="utf-8").splitlines(keepends=True) if path.is_file() else []
+        header = [x for x in lines[:1] if x.startswith("#")]
+        data = lines[len(header):]
+        if len(data) < count:
+            raise ValueError(f"{path}: {len(data)} poses, fewer than the {count} of the checkpoint in "
+                             f"{out_dir / 'state'}; run without --resume to start over")
+        write_atomic(path, "".join(header + data[:count]))
+    return read_kitti(kitti)
