@@ -90,6 +90,7 @@ def machine() -> dict:
         "loadavg": [round(x, 2) for x in os.getloadavg()], "platform": dev.platform, "device": str(dev.device_kind),
         "devices": jax.device_count(), "jax": jax.__version__, "jaxlib": jaxlib.__version__, "jaxvo": jaxvo.__version__,
         "numpy": np.__version__, "python": platform.python_version(),
+        "xla_flags": os.environ.get("XLA_FLAGS", ""),
     }
 
 
