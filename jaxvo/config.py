@@ -11,6 +11,8 @@ import ast
 import dataclasses
 from typing import Any
 
+from jaxvo.modes import ONLINE_MODES, OPTIMIZERS
+
 
 @dataclasses.dataclass(frozen=True)
 class ModelConfig:
@@ -212,8 +214,8 @@ _CHOICES = {
     ("meta", "lstm_state"): ("window", "stream"),
     ("train", "objective"): ("meta", "standard"),
     ("train", "weight_decay_mode"): ("coupled", "decoupled"),
-    ("adapt", "online"): ("none", "naive", "meta"),
-    ("adapt", "optimizer"): ("sgd", "adam"),
+    ("adapt", "online"): ONLINE_MODES,
+    ("adapt", "optimizer"): OPTIMIZERS,
 }
 
 

@@ -11,7 +11,8 @@ import re
 import sys
 from pathlib import Path
 
-MODES = ("none", "naive", "meta")  # jaxvo.meta.online.MODES, repeated so --help does not import JAX
+from jaxvo.modes import ONLINE_MODES as MODES  # JAX-free: --help stays fast
+
 _FOUR_NUMBERS = re.compile(r"^\s*[-+.\deE]+\s*(,\s*[-+.\deE]+\s*){3}$")
 
 

@@ -60,8 +60,8 @@ from jaxvo.config import Config, adapt_stride
 from jaxvo.geometry import pose_vec_to_matrix
 from jaxvo.meta.objective import meta_value_and_grad, naive_value_and_grad
 from jaxvo.meta.task import StreamState, initial_state, task_loss
+from jaxvo.modes import ONLINE_MODES as MODES, OPTIMIZERS
 
-MODES = ("none", "naive", "meta")
 _STEP_IDS = itertools.count()  # numbers the steps `make_step` builds in this process
 
 
@@ -79,9 +79,6 @@ class OnlineState(NamedTuple):
 def feature_beta(cfg: Config) -> float:
     """Feature-alignment rate at run time: `cfg.meta.beta` (paper: 0.5), or 1.0 without alignment."""
     return cfg.meta.beta if cfg.meta.feature_align else 1.0
-
-
-OPTIMIZERS = ("sgd", "adam")
 
 
 def make_optimizer(cfg: Config) -> optax.GradientTransformation:

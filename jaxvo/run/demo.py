@@ -21,8 +21,9 @@ import time
 from importlib import resources
 from pathlib import Path
 
+from jaxvo.modes import ONLINE_MODES as MODES
+
 SHIPPED = "mini-meta-town_sunny.npz"  # jaxvo/pretrained/<SHIPPED>
-MODES = ("none", "naive", "meta")
 
 
 def shipped_model() -> Path:
