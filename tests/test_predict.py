@@ -64,14 +64,18 @@ def test_single_image_is_the_first_of_a_window_of_copies(pre, frames):
 
 
 def test_stream_windows_hand_the_state_on(pre, frames):
-    out = list(predict.predict_disparity(pre, frames))  # windows [0, 3), then [3, 4, 4 repeated]
+    # A model whose ConvLSTM state flows from window to window (`meta.lstm_state = "stream"`).
+    cfg = types.SimpleNamespace(model=pre.cfg.model, meta=types.SimpleNamespace(lstm_state="stream"))
+    out = list(predict.predict_disparity(pre._replace(cfg=cfg), frames))  # windows [0, 3), then [3, 4, 4 repeated]
     first, state = _window(pre, frames[:3])
     second, _ = _window(pre, [frames[3], frames[4], frames[4]], state)
     np.testing.assert_array_equal(np.stack(out), np.concatenate([first, second[:2]]))
 
 
 def test_per_window_lstm_state_uses_sliding_windows_from_zero(pre, frames):
-    # A model trained with the ConvLSTM reset every window (`meta.lstm_state = "window"`).
+    # A model trained with the ConvLSTM reset every window (`meta.lstm_state = "window"`, as the
+    # shipped one).
+    assert pre.cfg.meta.lstm_state == "window"
     cfg = types.SimpleNamespace(model=pre.cfg.model, meta=types.SimpleNamespace(lstm_state="window"))
     out = list(predict.predict_disparity(pre._replace(cfg=cfg), frames))
     assert len(out) == 5

@@ -115,6 +115,7 @@ def test_format_version_newer_is_refused_and_files_without_one_still_load(pre, t
         export.load(tmp_path / "json.npz")
 
 
-def test_shipped_model_has_no_version_field_and_loads(pre):
-    assert "format_version" not in _arrays(SHIPPED)[export.RECORD].tobytes().decode()
-    assert pre[0].cfg.name == "mini"  # loaded by the fixture
+def test_shipped_model_is_the_current_format_and_loads(pre):
+    rec = json.loads(_arrays(SHIPPED)[export.RECORD].tobytes().decode())
+    assert rec["format_version"] == export.FORMAT_VERSION
+    assert pre[0].cfg.name == "mini" and pre[0].cfg.loss.lambda_r == 1e-3  # loaded by the fixture
