@@ -219,9 +219,9 @@ def fma_peak(size: int, runs: int) -> dict:
 def setup(args) -> tuple:
     """`(cfg, graphdef, params, source_stats, init)` from `--config` / `--ckpt` and shape flags."""
     if args.ckpt:
-        from jaxvo.train.checkpoint import load_pretrained
+        from jaxvo import model_io
 
-        pre = load_pretrained(args.ckpt)
+        pre = model_io.load(args.ckpt)
         cfg, graphdef, params, stats = pre.cfg, pre.graphdef, pre.params, pre.source_stats
         init = f"checkpoint {args.ckpt} step {pre.step}"
     else:

@@ -93,9 +93,9 @@ def parse(argv=None) -> argparse.Namespace:
 def base_model(args) -> tuple:
     """`(cfg, graphdef, params, source_stats, init)`; parameters do not depend on H, W or N."""
     if args.ckpt:
-        from jaxvo.train.checkpoint import load_pretrained
+        from jaxvo import model_io
 
-        pre = load_pretrained(args.ckpt)
+        pre = model_io.load(args.ckpt)
         return pre.cfg, pre.graphdef, pre.params, pre.source_stats, f"checkpoint {args.ckpt} step {pre.step}"
     from jaxvo import config
     from jaxvo.nets import model

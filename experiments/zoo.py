@@ -77,11 +77,11 @@ def pretrain_model(name: str, seed: int, *, base: str = "mini", progress: bool =
 
 
 def export_model(name: str, seed: int, dest, base: str = "mini") -> Path:
-    """Writes a finished zoo model as one `.npz` (what `jaxvo demo` ships; see jaxvo/train/export.py)."""
-    from jaxvo.train import checkpoint, export
+    """Writes a finished zoo model as one `.npz` (what `jaxvo demo` ships; see jaxvo/model_io.py)."""
+    from jaxvo import model_io, records
 
     run = run_dir(name, seed, base)
-    return export.save(dest, checkpoint.load_pretrained(run), checkpoint.read_record(run))
+    return model_io.save(dest, model_io.load(run), records.read_record(run))
 
 
 def main() -> None:

@@ -92,7 +92,7 @@ def predict_disparity(pre, images: Iterable[np.ndarray]) -> Iterator[np.ndarray]
     """Disparity of every image of a stream, in order, at the model's resolution.
 
     Args:
-        pre: a `jaxvo.train.checkpoint.Pretrained` (or anything with `cfg`, `graphdef`,
+        pre: a `jaxvo.model_io.Pretrained` (or anything with `cfg`, `graphdef`,
             `params`, `source_stats`).
         images: `(H, W, 3)` uint8 RGB frames of one stream, in order (any size; each is resized
             to the model's). How they are grouped into windows: the module docstring.

@@ -11,12 +11,11 @@ import cv2
 import numpy as np
 import pytest
 
-from jaxvo import predict
+from jaxvo import model_io, predict
 from jaxvo.cli import main
 from jaxvo.data import image_io, synth
 from jaxvo.data.windows import resize_image
 from jaxvo.meta.task import initial_state
-from jaxvo.train.checkpoint import load_pretrained
 
 SHIPPED = Path(predict.__file__).parent / "pretrained" / "mini-meta-town_sunny.npz"
 
@@ -24,7 +23,7 @@ SHIPPED = Path(predict.__file__).parent / "pretrained" / "mini-meta-town_sunny.n
 @pytest.fixture(scope="module")
 def pre():
     """The shipped model (the `mini` config: 32x96, N = 3)."""
-    return load_pretrained(SHIPPED)
+    return model_io.load(SHIPPED)
 
 
 @pytest.fixture(scope="module")

@@ -77,12 +77,12 @@ def register(subparsers) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Runs `jaxvo adapt`; returns the exit code."""
+    from jaxvo import model_io
     from jaxvo.cli import UserError
     from jaxvo.config import override
     from jaxvo.data import open_sequence
     from jaxvo.eval import to_json
     from jaxvo.run.adapt import adapt_sequence
-    from jaxvo.train.checkpoint import load_pretrained
 
     for item in args.set:
         if not item.split("=", 1)[0].strip().startswith(("adapt.", "meta.")):
@@ -90,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
                             "(the network is fixed by the checkpoint)")
     seq = open_sequence(args.seq, data_root=args.data, intrinsics=_intrinsics(args.intrinsics),
                         camera=args.camera)
-    pre = load_pretrained(args.ckpt)
+    pre = model_io.load(args.ckpt)
     cfg = override(pre.cfg, args.set)
     online = args.online or cfg.adapt.online
     if args.meta_grad is not None and online != "meta":
@@ -164,9 +164,9 @@ class DepthWriter:
                 "to_metres": metrics.get("eval", {}).get("scale"),
                 "to_metres_source": "the trajectory's scale-alignment factor (metrics.json eval.scale)"}
         if seq.has_depth:
-            from jaxvo.eval.depth import depth_errors
-
             import cv2
+
+            from jaxvo.eval.depth import depth_errors
 
             gts, ests = [], []
             for i in self.frames:

@@ -34,13 +34,13 @@ def run(args: argparse.Namespace) -> int:
     """Runs `jaxvo depth`; returns the exit code."""
     import json
 
+    from jaxvo import model_io
     from jaxvo.cli import enable_compilation_cache
     from jaxvo.predict import list_images, write_depth_maps
-    from jaxvo.train.checkpoint import load_pretrained
 
     files = list_images(args.image)  # before loading the model: a bad path fails fast
     enable_compilation_cache()
-    pre = load_pretrained(args.ckpt)
+    pre = model_io.load(args.ckpt)
     summary = write_depth_maps(pre, files, args.out)
     summary["ckpt"] = str(args.ckpt)
     if args.json:

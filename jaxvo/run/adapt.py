@@ -91,8 +91,8 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
 
     from jaxvo.data import prefetch, stream_windows, window_starts
     from jaxvo.eval import TrajectoryWriter, to_json
+    from jaxvo.records import record
     from jaxvo.run.resume import Checkpoints, HostState
-    from jaxvo.train.checkpoint import record
 
     online = cfg.adapt.online if online is None else online
     first_order = cfg.meta.first_order if first_order is None else bool(first_order)

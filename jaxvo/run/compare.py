@@ -111,8 +111,8 @@ def run_rows(rows: Sequence[Row], targets: Sequence[Target], seeds: Sequence[int
         records `{label, seed, target, kind, online, meta_grad, fps, step_ms, compile_s, <headline
         metrics>, align, protocol, dir}`.
     """
+    from jaxvo import model_io
     from jaxvo.config import override
-    from jaxvo.train.checkpoint import load_pretrained
 
     out_dir = Path(out_dir)
     steps = _Steps()
@@ -137,7 +137,7 @@ def run_rows(rows: Sequence[Row], targets: Sequence[Target], seeds: Sequence[int
                     m = _run_classical(row, target, seqs, run_dir, progress)
                 else:
                     if pre is None:
-                        pre = load_pretrained(row.ckpt(seed))
+                        pre = model_io.load(row.ckpt(seed))
                         cfg = override(pre.cfg, list(row.overrides))
                         first_order = cfg.meta.first_order if row.first_order is None else row.first_order
                     log(f"[{len(records) + 1}/{total}] {row.label}, seed {seed}, {target.name}")

@@ -64,8 +64,8 @@ def run_demo(out: Path, *, ckpt: str | Path | None = None, pretrain: bool = Fals
             images, so every row sees the same frames).
         progress: progress bars.
     """
+    from jaxvo import model_io
     from jaxvo.run import compare
-    from jaxvo.train.checkpoint import load_pretrained
 
     t0 = time.perf_counter()
     out = Path(out)
@@ -76,7 +76,7 @@ def run_demo(out: Path, *, ckpt: str | Path | None = None, pretrain: bool = Fals
     else:
         ckpt = Path(ckpt) if ckpt is not None else shipped_model()
         print(f"[1/4] pretrained model: {ckpt}")
-    pre = load_pretrained(ckpt)
+    pre = model_io.load(ckpt)
     m = pre.cfg.model
     print(f"      config {pre.cfg.name}: {m.height}x{m.width}, N = {m.window}, step {pre.step}, "
           f"pretrained {pre.cfg.train.objective}{' (first-order)' if pre.cfg.meta.first_order else ''}")

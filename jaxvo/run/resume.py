@@ -24,7 +24,7 @@ from pathlib import Path
 import jax
 import orbax.checkpoint as ocp
 
-from jaxvo.train.checkpoint import check_compatible, write_record
+from jaxvo.records import check_compatible, write_record
 
 STATE_DIR = "state"
 
@@ -61,7 +61,7 @@ class Checkpoints:
 
     Args:
         out_dir: the run's output directory.
-        rec: the run's record (`jaxvo.train.checkpoint.record` plus the sequence and mode).
+        rec: the run's record (`jaxvo.records.record` plus the sequence and mode).
         every: save after every `every` windows; 0 never saves (and removes no old state unless
             a fresh run replaces it).
         resume: continue from the latest checkpoint; a fresh run removes the old state.

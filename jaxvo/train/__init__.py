@@ -4,6 +4,6 @@
     optim.py       the paper's Adam with coupled L2 decay and halving rates
     pretrain.py    step_fn / train_step (the jit site) and the resumable pretrain loop
     parallel.py    Mesh('data'), replicated state, split batches, jax.distributed
-    checkpoint.py  the Orbax wrapper, run records, load_pretrained(run_dir) -> Pretrained
+    checkpoint.py  the Orbax wrapper that saves and restores TrainState (models: model_io.py)
     logging.py     metrics.jsonl and the progress bar
 """

@@ -24,7 +24,7 @@ import jax
 import jax.numpy as jnp
 import optax
 
-from jaxvo import data
+from jaxvo import data, records
 from jaxvo.config import Config, train_stride
 from jaxvo.meta import initial_state, meta_value_and_grad, naive_value_and_grad
 from jaxvo.nets.feature_align import update_source
@@ -174,10 +174,10 @@ def pretrain(cfg: Config, run_dir, *, data_root=None, seqs=None, progress: bool 
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     seq_list, data_rec = source_sequences(cfg, data_root=data_root, seqs=seqs, progress=progress)
-    rec = checkpoint.record(cfg, data_rec)
-    checkpoint.check_compatible(run_dir, rec)
+    rec = records.record(cfg, data_rec)
+    records.check_compatible(run_dir, rec)
     if jax.process_index() == 0:
-        checkpoint.write_record(run_dir, rec)
+        records.write_record(run_dir, rec)
 
     mesh = parallel.make_mesh()
     local_b = parallel.local_batch_size(cfg.train.batch_size, mesh)

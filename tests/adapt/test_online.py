@@ -296,12 +296,13 @@ def test_step_is_traced_once(adapt, world, steps):
 
 def test_cli_json(world, tmp_path, capsys):
     from jaxvo.cli import main
+    from jaxvo import records
     from jaxvo.train import checkpoint, state as state_lib
 
     run_dir = tmp_path / "run"
     _, st = state_lib.create(CFG)
     mngr = checkpoint.manager(run_dir)
-    checkpoint.save(mngr, st, checkpoint.record(CFG))
+    checkpoint.save(mngr, st, records.record(CFG))
     mngr.close()
     out = tmp_path / "adapt"
     argv = ["adapt", "--seq", "09", "--data", str(world.root), "--ckpt", str(run_dir), "--online", "none",

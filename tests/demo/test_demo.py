@@ -5,13 +5,12 @@ import json
 
 import numpy as np
 
-from jaxvo import cli
+from jaxvo import cli, model_io
 from jaxvo.run.demo import shipped_model
-from jaxvo.train.checkpoint import load_pretrained
 
 
 def test_shipped_model_is_the_mini_config():
-    pre = load_pretrained(shipped_model())
+    pre = model_io.load(shipped_model())
     assert pre.cfg.name == "mini" and pre.step == pre.cfg.train.steps == 2000
     assert (pre.cfg.model.height, pre.cfg.model.width, pre.cfg.model.window) == (32, 96, 3)
 

@@ -16,7 +16,7 @@ import numpy as np
 import orbax.checkpoint as ocp
 import pytest
 
-from jaxvo import cli
+from jaxvo import cli, model_io, records
 from jaxvo.config import from_dict, override, tiny, to_dict, train_stride
 from jaxvo.train import checkpoint, parallel, pretrain
 from jaxvo.train import state as state_lib
@@ -84,7 +84,7 @@ def test_load_pretrained_returns_latest_and_ignores_uncommitted(runs):
     run = runs["full"]
     (run / "40.orbax-checkpoint-tmp-1234").mkdir()  # a save killed before its rename
     try:
-        pre = checkpoint.load_pretrained(run)
+        pre = model_io.load(run)
     finally:
         os.rmdir(run / "40.orbax-checkpoint-tmp-1234")
     assert pre.step == STEPS and pre.cfg == _cfg(STEPS)
@@ -95,9 +95,9 @@ def test_load_pretrained_returns_latest_and_ignores_uncommitted(runs):
 
 def test_load_pretrained_errors_name_the_directory(tmp_path):
     with pytest.raises(FileNotFoundError, match="missing"):
-        checkpoint.load_pretrained(tmp_path / "missing")
+        model_io.load(tmp_path / "missing")
     with pytest.raises(FileNotFoundError, match=str(tmp_path)):
-        checkpoint.load_pretrained(tmp_path)
+        model_io.load(tmp_path)
 
 
 def test_config_mismatch_is_an_error_naming_the_fields(runs, capsys):
@@ -134,32 +134,32 @@ def test_non_finite_batch_skips_the_update(runs, step):
 
 
 def test_record_roundtrip_and_differences():
-    a = checkpoint.record(_cfg(5), {"root": "x", "seqs": ["00"]})
-    b = checkpoint.record(_cfg(50, ["train.checkpoint_every=7"]), {"root": "x", "seqs": ["00"]})
-    assert checkpoint.differences(a, b) == []  # steps / checkpoint_every may change on resume
-    c = checkpoint.record(_cfg(5, ["meta.first_order=True"]), {"root": "x", "seqs": ["00", "01"]})
-    diff = checkpoint.differences(a, c)
+    a = records.record(_cfg(5), {"root": "x", "seqs": ["00"]})
+    b = records.record(_cfg(50, ["train.checkpoint_every=7"]), {"root": "x", "seqs": ["00"]})
+    assert records.differences(a, b) == []  # steps / checkpoint_every may change on resume
+    c = records.record(_cfg(5, ["meta.first_order=True"]), {"root": "x", "seqs": ["00", "01"]})
+    diff = records.differences(a, c)
     assert any(d.startswith("meta.first_order") for d in diff) and any(d.startswith("data.seqs") for d in diff)
     assert from_dict(json.loads(json.dumps(to_dict(_cfg(5))))) == _cfg(5)
 
 
 def test_a_run_recorded_before_a_new_field_existed_still_matches():
-    new = checkpoint.record(_cfg(5), {"root": "x", "seqs": ["00"]})
+    new = records.record(_cfg(5), {"root": "x", "seqs": ["00"]})
     old = json.loads(json.dumps(new))
     del old["config"]["model"]["norm_eps"]  # as if written before the field was added (default value)
-    assert checkpoint.differences(old, new) == []
-    changed = checkpoint.record(_cfg(5, ["model.norm_eps=0.1"]), {"root": "x", "seqs": ["00"]})
-    assert [d.split(":")[0] for d in checkpoint.differences(old, changed)] == ["model.norm_eps"]
+    assert records.differences(old, new) == []
+    changed = records.record(_cfg(5, ["model.norm_eps=0.1"]), {"root": "x", "seqs": ["00"]})
+    assert [d.split(":")[0] for d in records.differences(old, changed)] == ["model.norm_eps"]
 
 
 def test_a_record_made_before_the_fidelity_settings_keeps_its_readings():
     """Records without `meta.align` / `loss.l1` / ... were made under the old behaviour: they read
     back with it (config.LEGACY), so such a run does not resume under the new defaults."""
-    new = checkpoint.record(_cfg(5), {"root": "x", "seqs": ["00"]})
+    new = records.record(_cfg(5), {"root": "x", "seqs": ["00"]})
     old = json.loads(json.dumps(new))
     for section, field in (("meta", "align"), ("meta", "lstm_state"), ("loss", "l1"), ("adapt", "optimizer")):
         del old["config"][section][field]
     cfg = from_dict(old["config"])
     assert (cfg.meta.align, cfg.meta.lstm_state, cfg.loss.l1, cfg.adapt.optimizer) == ("frame", "stream", "mean", "adam")
-    fields = sorted(d.split(":")[0] for d in checkpoint.differences(old, new))
+    fields = sorted(d.split(":")[0] for d in records.differences(old, new))
     assert fields == ["adapt.optimizer", "loss.l1", "meta.align", "meta.lstm_state"]

@@ -56,11 +56,11 @@ def test_curve_is_drawn_from_the_validation_rows(tmp_path):
 
 
 def test_validation_settings_may_change_on_resume():
-    from jaxvo.train import checkpoint
+    from jaxvo import records
 
-    a = checkpoint.record(CFG)
-    b = checkpoint.record(config.override(CFG, ["train.val_every=7", "train.val_frames=30"]))
-    assert checkpoint.differences(a, b) == []
+    a = records.record(CFG)
+    b = records.record(config.override(CFG, ["train.val_every=7", "train.val_frames=30"]))
+    assert records.differences(a, b) == []
 
 
 def test_pretrain_logs_validation_rows_and_draws_the_curve(step, tmp_path):

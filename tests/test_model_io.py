@@ -1,4 +1,4 @@
-"""jaxvo.train.export: the one-file model round-trips and rejects files that do not fit."""
+"""jaxvo.model_io: the one-file model round-trips and rejects files that do not fit; run directories load without the optimiser."""
 
 import json
 from pathlib import Path
@@ -7,9 +7,9 @@ import jax
 import numpy as np
 import pytest
 
-from jaxvo.train import checkpoint, export
+from jaxvo import model_io, records
 
-SHIPPED = Path(export.__file__).parents[1] / "pretrained" / "mini-meta-town_sunny.npz"
+SHIPPED = Path(model_io.__file__).parent / "pretrained" / "mini-meta-town_sunny.npz"
 
 
 @pytest.fixture(scope="module")
@@ -17,15 +17,15 @@ def pre():
     """A model and its record. The shipped model's weights (the tiny network), relabelled step 7:
     their values do not matter here, and initialising a network eagerly takes a minute on a
     loaded 2-core machine."""
-    shipped = checkpoint.load_pretrained(SHIPPED)
-    return shipped._replace(step=7), checkpoint.record(shipped.cfg, {"root": "r"})
+    shipped = model_io.load(SHIPPED)
+    return shipped._replace(step=7), records.record(shipped.cfg, {"root": "r"})
 
 
 def test_round_trip(pre, tmp_path):
     model, rec = pre
-    path = export.save(tmp_path / "m.npz", model, rec)
+    path = model_io.save(tmp_path / "m.npz", model, rec)
     assert not list(tmp_path.glob("*.tmp"))
-    back = checkpoint.load_pretrained(path)
+    back = model_io.load(path)
     assert back.step == 7 and back.cfg == model.cfg
     for a, b in zip(jax.tree.leaves((model.params, model.source_stats)), jax.tree.leaves((back.params, back.source_stats))):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
@@ -35,23 +35,23 @@ def test_round_trip(pre, tmp_path):
 def test_bad_files_name_the_problem(pre, tmp_path):
     model, rec = pre
     with pytest.raises(FileNotFoundError, match="no such model file"):
-        export.load(tmp_path / "missing.npz")
+        model_io.load_file(tmp_path / "missing.npz")
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
     with pytest.raises(ValueError, match="junk.npz: not a jaxvo model file"):
-        export.load(tmp_path / "junk.npz")
+        model_io.load_file(tmp_path / "junk.npz")
     np.savez(tmp_path / "plain.npz", a=np.zeros(3))
     with pytest.raises(ValueError, match="no __record__"):
-        export.load(tmp_path / "plain.npz")
-    path = export.save(tmp_path / "m.npz", model, rec)
+        model_io.load_file(tmp_path / "plain.npz")
+    path = model_io.save(tmp_path / "m.npz", model, rec)
     with np.load(path) as z:
         arrays = {k: z[k] for k in z.files}
     key = next(k for k in arrays if k.startswith("params/"))
     np.savez(tmp_path / "shape.npz", **{**arrays, key: np.zeros((1, 2, 3, 4, 5))})
     with pytest.raises(ValueError, match=r"has shape \(1, 2, 3, 4, 5\)"):
-        export.load(tmp_path / "shape.npz")
+        model_io.load_file(tmp_path / "shape.npz")
     np.savez(tmp_path / "less.npz", **{k: v for k, v in arrays.items() if k != key})
     with pytest.raises(ValueError, match="missing array"):
-        export.load(tmp_path / "less.npz")
+        model_io.load_file(tmp_path / "less.npz")
 
 
 def _arrays(path) -> dict:
@@ -61,61 +61,61 @@ def _arrays(path) -> dict:
 
 def _with_record(path, arrays: dict, drop=(), **changes):
     """Writes `arrays` to `path` with their `__record__` JSON updated by `changes`, less `drop`."""
-    rec = json.loads(arrays[export.RECORD].tobytes().decode())
+    rec = json.loads(arrays[model_io.RECORD].tobytes().decode())
     rec.update(changes)
     for k in drop:
         del rec[k]
-    np.savez(path, **{**arrays, export.RECORD: np.frombuffer(json.dumps(rec).encode(), np.uint8)})
+    np.savez(path, **{**arrays, model_io.RECORD: np.frombuffer(json.dumps(rec).encode(), np.uint8)})
     return rec
 
 
 def test_truncated_or_damaged_file_is_one_line_naming_it(pre, tmp_path):
     model, rec = pre
-    data = export.save(tmp_path / "m.npz", model, rec).read_bytes()
+    data = model_io.save(tmp_path / "m.npz", model, rec).read_bytes()
     for name, blob in [("cut.npz", data[: len(data) // 2]), ("tail.npz", data[:-30]),
                        ("crc.npz", data[: len(data) // 3] + bytes(64) + data[len(data) // 3 + 64 :])]:
         (tmp_path / name).write_bytes(blob)
         with pytest.raises(ValueError, match=rf"{name}: not a jaxvo model file, or truncated or damaged") as e:
-            checkpoint.load_pretrained(tmp_path / name)
+            model_io.load(tmp_path / name)
         assert "\n" not in str(e.value)
     (tmp_path / "model.bin").write_bytes(data[:100])  # any file is read as a model file, not a run dir
     with pytest.raises(ValueError, match="model.bin: not a jaxvo model file"):
-        checkpoint.load_pretrained(tmp_path / "model.bin")
+        model_io.load(tmp_path / "model.bin")
 
 
 def test_file_from_another_config_names_the_mismatch(pre, tmp_path):
     model, rec = pre
-    arrays = _arrays(export.save(tmp_path / "m.npz", model, rec))
+    arrays = _arrays(model_io.save(tmp_path / "m.npz", model, rec))
     # The record of a wider network over these arrays: what a file of another config looks like.
     wider = dict(rec["config"], model=dict(rec["config"]["model"], depth_channels=[4, 8, 32]))
     _with_record(tmp_path / "other.npz", arrays, config=wider)
     with pytest.raises(ValueError, match=r"other.npz: .* has shape .* expects .*\(arrays from another config\?\)") as e:
-        export.load(tmp_path / "other.npz")
+        model_io.load_file(tmp_path / "other.npz")
     assert "\n" not in str(e.value)
     bad = dict(rec["config"], model={**rec["config"]["model"], "no_such_field": 1})
     _with_record(tmp_path / "unknown.npz", arrays, config=bad)
     with pytest.raises(ValueError, match="unknown.npz: config written by jaxvo .* is not readable by jaxvo"):
-        export.load(tmp_path / "unknown.npz")
+        model_io.load_file(tmp_path / "unknown.npz")
 
 
 def test_format_version_newer_is_refused_and_files_without_one_still_load(pre, tmp_path):
     model, rec = pre
-    path = export.save(tmp_path / "m.npz", model, rec)
+    path = model_io.save(tmp_path / "m.npz", model, rec)
     arrays = _arrays(path)
-    assert export.load(path)[1]["format_version"] == export.FORMAT_VERSION
-    _with_record(tmp_path / "new.npz", arrays, format_version=export.FORMAT_VERSION + 1, jaxvo_version="9.9")
-    with pytest.raises(ValueError, match=rf"new.npz: model format version {export.FORMAT_VERSION + 1} "
-                       rf"\(written by jaxvo 9.9\); this jaxvo .* reads versions up to {export.FORMAT_VERSION}: upgrade jaxvo"):
-        export.load(tmp_path / "new.npz")
+    assert model_io.load_file(path)[1]["format_version"] == model_io.FORMAT_VERSION
+    _with_record(tmp_path / "new.npz", arrays, format_version=model_io.FORMAT_VERSION + 1, jaxvo_version="9.9")
+    with pytest.raises(ValueError, match=rf"new.npz: model format version {model_io.FORMAT_VERSION + 1} "
+                       rf"\(written by jaxvo 9.9\); this jaxvo .* reads versions up to {model_io.FORMAT_VERSION}: upgrade jaxvo"):
+        model_io.load_file(tmp_path / "new.npz")
     _with_record(tmp_path / "old.npz", arrays, drop=["format_version"])  # written before the field existed
-    back, _ = export.load(tmp_path / "old.npz")
+    back, _ = model_io.load_file(tmp_path / "old.npz")
     assert back.step == 7 and back.cfg == model.cfg
-    np.savez(tmp_path / "json.npz", **{**arrays, export.RECORD: np.frombuffer(b"{not json", np.uint8)})
+    np.savez(tmp_path / "json.npz", **{**arrays, model_io.RECORD: np.frombuffer(b"{not json", np.uint8)})
     with pytest.raises(ValueError, match=r"json.npz: its __record__ entry is not valid JSON"):
-        export.load(tmp_path / "json.npz")
+        model_io.load_file(tmp_path / "json.npz")
 
 
 def test_shipped_model_is_the_current_format_and_loads(pre):
-    rec = json.loads(_arrays(SHIPPED)[export.RECORD].tobytes().decode())
-    assert rec["format_version"] == export.FORMAT_VERSION
+    rec = json.loads(_arrays(SHIPPED)[model_io.RECORD].tobytes().decode())
+    assert rec["format_version"] == model_io.FORMAT_VERSION
     assert pre[0].cfg.name == "mini" and pre[0].cfg.loss.lambda_r == 1e-3  # loaded by the fixture

@@ -1,0 +1,85 @@
+"""Run records: the JSON that says which config, jaxvo version and data made a run or a model.
+
+`RUN_DIR/config.json` of `jaxvo pretrain` and of `jaxvo adapt`, each Orbax step's `config`
+item and a model file's `__record__` entry are all one record:
+
+    {"config": config.to_dict(cfg), "jaxvo_version": "...", "data": {...}}
+
+A run resumes only with the record it was made with (`check_compatible`), up to the fields a
+resumption may change (`RESUMABLE_FIELDS`).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import jaxvo
+from jaxvo.atomic import write_atomic
+from jaxvo.config import Config, from_dict, to_dict
+
+CONFIG_FILE = "config.json"
+# Fields that may change between a run and its resumption.
+RESUMABLE_FIELDS = ("name", "train.steps", "train.checkpoint_every", "train.val_every", "train.val_seq",
+                    "train.val_frames")
+
+
+def record(cfg: Config, data: dict | None = None) -> dict:
+    """The JSON record of a run: config, jaxvo version and the data it trains on."""
+    return {"config": to_dict(cfg), "jaxvo_version": jaxvo.__version__, "data": data or {}}
+
+
+def write_record(run_dir, rec: dict) -> None:
+    """Writes `RUN_DIR/config.json` atomically (temporary file, then rename)."""
+    write_atomic(Path(run_dir) / CONFIG_FILE, json.dumps(rec, indent=2, sort_keys=True) + "\n")
+
+
+def read_record(run_dir) -> dict | None:
+    """`RUN_DIR/config.json` as a dict, or None when there is none."""
+    path = Path(run_dir) / CONFIG_FILE
+    if not path.is_file():
+        return None
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{path}: not valid JSON ({e})") from None
+
+
+def _flat(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = tuple(v) if isinstance(v, list) else v
+    return out
+
+
+def _with_defaults(config: dict) -> dict:
+    """A saved config with the fields added to jaxvo since it was written set to their defaults
+    (so a run made before a new field existed still resumes); unreadable ones are left as saved."""
+    try:
+        return to_dict(from_dict(config))
+    except (KeyError, TypeError):
+        return config
+
+
+def differences(saved: dict, requested: dict, ignore=RESUMABLE_FIELDS) -> list[str]:
+    """`field: saved -> requested` lines for every differing field of two records' configs+data."""
+    a = _flat({"config": _with_defaults(saved.get("config", {})), "data": saved.get("data", {})})
+    b = _flat({"config": requested.get("config", {}), "data": requested.get("data", {})})
+    skip = {f"config.{f}" for f in ignore}
+    keys = sorted((set(a) | set(b)) - skip)
+    return [f"{k.removeprefix('config.')}: {a.get(k, '<missing>')!r} (run) != {b.get(k, '<missing>')!r} (requested)"
+            for k in keys if a.get(k, "<missing>") != b.get(k, "<missing>")]
+
+
+def check_compatible(run_dir, rec: dict) -> None:
+    """Raises ValueError naming the differing fields when `RUN_DIR/config.json` differs from `rec`."""
+    saved = read_record(run_dir)
+    if saved is None:
+        return
+    diff = differences(saved, rec)
+    if diff:
+        raise ValueError(f"{Path(run_dir) / CONFIG_FILE}: the run was made with a different config; "
+                         f"use another --out or the same settings ({'; '.join(diff)})")
