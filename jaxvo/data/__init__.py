@@ -4,11 +4,9 @@ NumPy/OpenCV only (no JAX). Public API:
     `open_sequence(spec, data_root=, intrinsics=, camera=)` -> `Sequence`
     `stream_windows`, `consecutive_pairs`, `random_windows`, `load_window`, `resize_image`, `scaled_K`
     `prefetch(iterable, buffer)`
-    `associate(a, b, max_dt)` (TUM stamp association)
     `jaxvo.data.synth`: the synthetic world (`ensure_dataset`, presets, renderer).
 """
 
-from jaxvo.data.association import associate
 from jaxvo.data.prefetch import Prefetcher, prefetch
 from jaxvo.data.resolve import open_sequence
 from jaxvo.data.sequence import Sequence

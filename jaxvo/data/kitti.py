@@ -19,8 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxvo.data import camera, poses
+from jaxvo.data import camera
 from jaxvo.data.sequence import Sequence, check_sizes
+from jaxvo.poses import se3
+from jaxvo.poses.files import read_kitti
 
 DEPTH_SCALE = 256.0
 
@@ -73,16 +75,6 @@ def read_times(path: str | os.PathLike) -> np.ndarray:
     return np.array([_floats(path, 1, l, n)[0] for n, l in lines], np.float64)
 
 
-def read_poses(path: str | os.PathLike) -> np.ndarray:
-    """Parses a KITTI pose file (12 floats a line, the top of `T_world_cam`): `(T, 4, 4)`."""
-    path = Path(path)
-    rows = [_floats(path, 12, l, n) for n, l in enumerate(path.read_text().splitlines(), 1) if l.strip()]
-    T = np.tile(np.eye(4), (len(rows), 1, 1))
-    if rows:
-        T[:, :3, :] = np.stack(rows).reshape(-1, 3, 4)
-    return T
-
-
 def open_kitti(spec: str | os.PathLike, *, data_root: str | os.PathLike | None = None, intrinsics=None) -> Sequence:
     """Opens a KITTI odometry sequence (image_2 with P2).
 
@@ -116,12 +108,12 @@ def open_kitti(spec: str | os.PathLike, *, data_root: str | os.PathLike | None =
     gt = None
     pose_file = d.parent.parent / "poses" / f"{d.name}.txt"
     if pose_file.is_file():
-        P = read_poses(pose_file)
+        P = read_kitti(pose_file)
         if len(P) != len(files):
             fewer = "fewer" if len(files) < len(P) else "more"
             raise ValueError(f"{pose_file}: {len(P)} poses but {img_dir} has {len(files)} images ({fewer} images than poses); expected one pose per image")
-        T_c2_c0 = poses.from_rt(np.eye(3), t2)
-        gt = T_c2_c0 @ P @ poses.inverse(T_c2_c0)
+        T_c2_c0 = se3.from_rt(np.eye(3), t2)
+        gt = T_c2_c0 @ P @ se3.inverse(T_c2_c0)
     depth_files = None
     depth_dir = d / "depth_2"
     if depth_dir.is_dir():
@@ -129,7 +121,7 @@ def open_kitti(spec: str | os.PathLike, *, data_root: str | os.PathLike | None =
         if [f.stem for f in dfiles] != [f.stem for f in files]:
             raise ValueError(f"{depth_dir}: {len(dfiles)} depth maps do not match the {len(files)} images of {img_dir} one to one; expected the same file names")
         depth_files = tuple(dfiles)
-    meta = {"T_cam0_cam": poses.from_rt(np.eye(3), -t2), "calib": calib, "pose_file": pose_file if gt is not None else None}
+    meta = {"T_cam0_cam": se3.from_rt(np.eye(3), -t2), "calib": calib, "pose_file": pose_file if gt is not None else None}
     return Sequence(d.name, "kitti", K, size, stamps, gt, d, tuple(files), depth_files, DEPTH_SCALE, meta=meta)
 
 
@@ -148,8 +140,3 @@ def write_calib(path: str | os.PathLike, K: np.ndarray, t2=(0.06, 0.0, 0.0)) -> 
 def write_times(path: str | os.PathLike, stamps: np.ndarray) -> None:
     """Writes times.txt (%e, one per line)."""
     Path(path).write_text("".join(f"{t:e}\n" for t in stamps))
-
-
-def write_poses(path: str | os.PathLike, T: np.ndarray) -> None:
-    """Writes a KITTI pose file: the top 3x4 of each `(T, 4, 4)` pose, 12 floats a line (%e)."""
-    Path(path).write_text("".join(" ".join(f"{v:e}" for v in p[:3].ravel()) + "\n" for p in np.asarray(T)))

@@ -24,10 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxvo.data import camera, poses
-from jaxvo.data.association import associate
-from jaxvo.data.sequence import Sequence, check_sizes
+from jaxvo.data import camera
 from jaxvo.data.camera import scale_intrinsics
+from jaxvo.data.sequence import Sequence, check_sizes
+from jaxvo.poses import se3
+from jaxvo.poses.associate import associate
+from jaxvo.poses.files import read_tum
 
 DEPTH_SCALE = 5000.0
 
@@ -68,28 +70,6 @@ def read_list(path: str | os.PathLike) -> tuple[np.ndarray, list[Path], list[int
     return st, files, lines
 
 
-def read_groundtruth(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Parses groundtruth.txt: `(M,)` stamps, `(M, 3)` translations, `(M, 4)` quaternions xyzw."""
-    path = Path(path)
-    rows = []
-    for n, line in enumerate(path.read_text().splitlines(), 1):
-        s = line.strip()
-        if not s or s.startswith("#"):
-            continue
-        try:
-            vals = [float(v) for v in s.split()]
-        except ValueError:
-            vals = []
-        if len(vals) != 8:
-            raise ValueError(f"{path}:{n}: expected 'timestamp tx ty tz qx qy qz qw', got {s[:60]!r}")
-        rows.append(vals)
-    if not rows:
-        raise ValueError(f"{path}: no poses; expected 'timestamp tx ty tz qx qy qz qw' lines")
-    a = np.array(rows, np.float64)
-    a = a[np.argsort(a[:, 0], kind="stable")]
-    return a[:, 0], a[:, 1:4], a[:, 4:8]
-
-
 def _tum_K(d: Path, size, intrinsics, cam) -> tuple[np.ndarray, str]:
     if intrinsics is not None:
         return camera.parse_intrinsics(intrinsics), "given"
@@ -105,7 +85,8 @@ def _tum_K(d: Path, size, intrinsics, cam) -> tuple[np.ndarray, str]:
 
 
 def _gt_at(path: Path, stamps: np.ndarray, lines: list[int], rgb_txt: Path, max_dt: float, on_missing: str):
-    gs, gt, gq = read_groundtruth(path)
+    traj = read_tum(path)
+    gs, gt, gq = traj.stamps, traj.poses[:, :3, 3], se3.matrix_to_quat(traj.poses[:, :3, :3])
     j = np.clip(np.searchsorted(gs, stamps), 1, len(gs) - 1) if len(gs) > 1 else np.zeros(len(stamps), int)
     left, right = gs[j - 1] if len(gs) > 1 else gs[j], gs[j]
     near = np.minimum(np.abs(stamps - left), np.abs(stamps - right))
@@ -128,12 +109,12 @@ def _gt_at(path: Path, stamps: np.ndarray, lines: list[int], rgb_txt: Path, max_
         k = int(np.argmax(stops - starts))
         sel = np.arange(starts[k], stops[k])
     st = stamps[sel]
-    T = poses.interpolate(gs, gt, gq, st) if len(gs) > 1 else np.repeat(poses.from_rt(poses.quat_to_matrix(gq), gt), len(st), 0)
+    T = se3.interpolate(gs, gt, gq, st) if len(gs) > 1 else np.repeat(se3.from_rt(se3.quat_to_matrix(gq), gt), len(st), 0)
     if len(gs) > 1:
         jj = j[sel]
         both = (np.abs(st - gs[jj - 1]) < max_dt) & (np.abs(st - gs[jj]) < max_dt)
         nearest = np.where(np.abs(st - gs[jj - 1]) <= np.abs(st - gs[jj]), jj - 1, jj)
-        T_near = poses.from_rt(poses.quat_to_matrix(gq[nearest]), gt[nearest])
+        T_near = se3.from_rt(se3.quat_to_matrix(gq[nearest]), gt[nearest])
         T = np.where(both[:, None, None], T, T_near)
     return T, sel
 
@@ -179,11 +160,3 @@ def write_list(path: str | os.PathLike, what: str, stamps: np.ndarray, files: li
     """Writes rgb.txt / depth.txt with TUM's three-line header (`what`: 'color images' or 'depth maps')."""
     head = f"# {what}\n# file: '{bag}'\n# timestamp filename\n"
     Path(path).write_text(head + "".join(f"{t:.6f} {f}\n" for t, f in zip(stamps, files)))
-
-
-def write_groundtruth(path: str | os.PathLike, stamps: np.ndarray, T: np.ndarray, bag: str) -> None:
-    """Writes groundtruth.txt (`timestamp tx ty tz qx qy qz qw`, %.4f) from `(M, 4, 4)` poses."""
-    q = poses.matrix_to_quat(T[:, :3, :3])
-    head = f"# ground truth trajectory\n# file: '{bag}'\n# timestamp tx ty tz qx qy qz qw\n"
-    body = "".join(f"{s:.4f} " + " ".join(f"{v:.4f}" for v in (*p[:3, 3], *qq)) + "\n" for s, p, qq in zip(stamps, T, q))
-    Path(path).write_text(head + body)

@@ -3,8 +3,9 @@
 - `kitti_errors`: the KITTI odometry devkit's segment metric (`evaluate_odometry.cpp`):
   t_err (%) and r_err (deg / 100 m) over segments of 100..800 m starting every 10 frames.
 - `rpe`: TUM's `evaluate_rpe.py --fixed_delta --delta 1 --delta_unit s` (m/s and deg/s).
-- `associate` + `ate_rmse`: TUM's `evaluate_ate.py` (one-to-one stamp association within
-  0.02 s, RMSE of position differences; the alignment happens before, in `trajectory.align`).
+- `ate_rmse`: TUM's `evaluate_ate.py` (RMSE of position differences after the one-to-one
+  stamp association within 0.02 s of `jaxvo.poses.associate`; the alignment happens before,
+  in `trajectory.align`).
 - `snippet_ate`: the legacy 5-frame snippet ATE of SfMLearner, for comparison with that
   family's numbers only (it divides the RMSE by sqrt(5) again, as the original code does).
 
@@ -20,24 +21,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from jaxvo.eval.trajectory import inverse
+from jaxvo.poses.se3 import inverse, rotation_angle
 
 KITTI_LENGTHS = (100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 700.0, 800.0)  # m, the devkit's
 KITTI_STEP = 10  # frames between segment starts (one second at 10 Hz), the devkit's
-
-
-def rotation_angle(R: np.ndarray) -> np.ndarray:
-    """Rotation angle `arccos(clip((trace(R) - 1) / 2, -1, 1))` in radians.
-
-    Args:
-      R: `(..., 3, 3)` rotation matrices (or the top-left block of `(..., 4, 4)` poses).
-
-    Returns:
-      `(...)` angles in [0, pi].
-    """
-    R = np.asarray(R, dtype=np.float64)
-    trace = R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2]
-    return np.arccos(np.clip(0.5 * (trace - 1.0), -1.0, 1.0))
 
 
 def _check_pair(gt: np.ndarray, est: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -336,53 +323,6 @@ def rpe(
     out.update(summary_stats(trans, "rpe_trans"))
     out.update(summary_stats(rot, "rpe_rot", 180.0 / np.pi))
     return out
-
-
-def associate(
-    first_stamps: np.ndarray,
-    second_stamps: np.ndarray,
-    max_difference: float = 0.02,
-    offset: float = 0.0,
-) -> tuple[np.ndarray, np.ndarray]:
-    """One-to-one stamp association of TUM's `associate.py` / `evaluate_ate.py`.
-
-    Candidate pairs `(a, b)` with `|a - (b + offset)| < max_difference` are taken greedily by
-    smallest difference (ties by `a`, then `b`), each stamp used at most once.
-
-    Args:
-      first_stamps: `(N,)` stamps (the ground truth), increasing.
-      second_stamps: `(M,)` stamps (the estimate), increasing.
-      max_difference: acceptance threshold in s.
-      offset: time offset added to the second stamps, in s.
-
-    Returns:
-      `(idx_first, idx_second)`: int arrays of matched indices, sorted by first stamp.
-    """
-    a = np.asarray(first_stamps, dtype=np.float64)
-    b = np.asarray(second_stamps, dtype=np.float64) + offset
-    lo = np.searchsorted(a, b - max_difference, side="left")
-    hi = np.searchsorted(a, b + max_difference, side="right")
-    counts = hi - lo
-    ib = np.repeat(np.arange(len(b)), counts)
-    ia = np.repeat(lo, counts) + (np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts,
-                                                                      counts))
-    diff = np.abs(a[ia] - b[ib])
-    ok = diff < max_difference
-    ia, ib, diff = ia[ok], ib[ok], diff[ok]
-    order = np.lexsort((ib, ia, diff))
-    used_a = np.zeros(len(a), dtype=bool)
-    used_b = np.zeros(len(b), dtype=bool)
-    pairs = []
-    for k in order:
-        x, y = ia[k], ib[k]
-        if not used_a[x] and not used_b[y]:
-            used_a[x] = used_b[y] = True
-            pairs.append((x, y))
-    pairs.sort()
-    if not pairs:
-        return np.zeros(0, dtype=int), np.zeros(0, dtype=int)
-    out = np.asarray(pairs, dtype=int)
-    return out[:, 0], out[:, 1]
 
 
 def ate_rmse(gt_positions: np.ndarray, est_positions: np.ndarray) -> float:

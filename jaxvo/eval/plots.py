@@ -166,7 +166,7 @@ def _figure(size_px: tuple[int, int], n_panels: int):
 
 def _poses_and_stamps(x, name: str):
     """`(poses (T, 4, 4), stamps (T,) or None)` of a `Trajectory` or an array of poses."""
-    from jaxvo.eval.formats import Trajectory
+    from jaxvo.poses.files import Trajectory
 
     if isinstance(x, Trajectory):
         poses, stamps = x.poses, x.stamps

@@ -20,8 +20,9 @@ import math
 import numpy as np
 
 from jaxvo.eval import metrics
-from jaxvo.eval.formats import KITTI, TUM, Trajectory
 from jaxvo.eval.trajectory import ALIGN_MODES, align as align_poses, apply_similarity
+from jaxvo.poses.associate import associate
+from jaxvo.poses.files import KITTI, TUM, Trajectory
 
 ATE_MAX_DIFFERENCE = 0.02  # s, TUM's evaluate_ate.py default
 RPE_DELTA = 1.0  # s, the paper's Table 4 (evaluate_rpe.py --fixed_delta --delta 1)
@@ -90,7 +91,7 @@ def evaluate(gt, est, *, fmt: str | None, align: str = "scale",
 
 def _associate_tum(gt: Trajectory, est: Trajectory) -> tuple[np.ndarray, np.ndarray]:
     """ATE association of stamps, with a clear error when (almost) nothing matches."""
-    ia, ib = metrics.associate(gt.stamps, est.stamps, ATE_MAX_DIFFERENCE)
+    ia, ib = associate(gt.stamps, est.stamps, max_dt=ATE_MAX_DIFFERENCE).T
     if len(ia) < 3:
         raise ValueError(
             f"only {len(ia)} estimate stamp(s) lie within {ATE_MAX_DIFFERENCE} s of a "

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from jaxvo.eval.report import evaluate
-from jaxvo.eval.formats import Trajectory
+from jaxvo.poses.files import Trajectory
 
 DEVKIT_MIN_PATH = 900.0  # m: the devkit's 100..800 m segments need at least this much path
 

@@ -27,6 +27,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from jaxvo.poses.se3 import check_poses, inverse
+
 ALIGN_MODES = ("none", "scale", "scale_7dof", "7dof", "6dof")
 
 
@@ -47,63 +49,6 @@ class Similarity(NamedTuple):
 def identity_similarity() -> Similarity:
     """The identity similarity."""
     return Similarity(1.0, np.eye(3), np.zeros(3))
-
-
-def _check_poses(poses: np.ndarray, name: str = "poses") -> np.ndarray:
-    """Returns poses as float64 `(T, 4, 4)` or raises ValueError."""
-    poses = np.asarray(poses, dtype=np.float64)
-    if poses.ndim != 3 or poses.shape[1:] != (4, 4):
-        raise ValueError(f"{name} must have shape (T, 4, 4), got {poses.shape}")
-    return poses
-
-
-def inverse(poses: np.ndarray) -> np.ndarray:
-    """Inverse of rigid transforms, `inv([R | t]) = [R^T | -R^T t]`.
-
-    Args:
-      poses: `(..., 4, 4)` rigid transforms.
-
-    Returns:
-      `(..., 4, 4)` inverses.
-    """
-    poses = np.asarray(poses, dtype=np.float64)
-    out = np.zeros_like(poses)
-    r_t = np.swapaxes(poses[..., :3, :3], -1, -2)
-    out[..., :3, :3] = r_t
-    out[..., :3, 3] = -np.einsum("...ij,...j->...i", r_t, poses[..., :3, 3])
-    out[..., 3, 3] = 1.0
-    return out
-
-
-def chain_relative(T_prev_cur: np.ndarray, T_w_0: np.ndarray | None = None) -> np.ndarray:
-    """Chains relative poses into a trajectory, `T_w_t = T_w_{t-1} @ T_prev_cur[t-1]`.
-
-    Args:
-      T_prev_cur: `(T - 1, 4, 4)`; entry t-1 maps points in frame t into frame t-1.
-      T_w_0: `(4, 4)` pose of the first frame; identity when None.
-
-    Returns:
-      `(T, 4, 4)` camera-to-world poses `T_w_t`, the first being `T_w_0`.
-    """
-    rel = np.asarray(T_prev_cur, dtype=np.float64).reshape(-1, 4, 4)
-    out = np.empty((len(rel) + 1, 4, 4))
-    out[0] = np.eye(4) if T_w_0 is None else np.asarray(T_w_0, dtype=np.float64)
-    for t in range(len(rel)):
-        out[t + 1] = out[t] @ rel[t]
-    return out
-
-
-def relative_poses(T_w_c: np.ndarray) -> np.ndarray:
-    """Relative poses between consecutive frames, the inverse of `chain_relative`.
-
-    Args:
-      T_w_c: `(T, 4, 4)` camera-to-world poses.
-
-    Returns:
-      `(T - 1, 4, 4)` poses `T_prev_cur = inv(T_w_{t-1}) @ T_w_t`.
-    """
-    T_w_c = _check_poses(T_w_c)
-    return inverse(T_w_c[:-1]) @ T_w_c[1:]
 
 
 def umeyama(x: np.ndarray, y: np.ndarray, *, with_scale: bool = True) -> Similarity:
@@ -171,7 +116,7 @@ def apply_similarity(poses: np.ndarray, sim: Similarity) -> np.ndarray:
     Returns:
       `(T, 4, 4)` poses `[R R_i | c R t_i + t]`.
     """
-    poses = _check_poses(poses)
+    poses = check_poses(poses)
     out = poses.copy()
     out[:, :3, :3] = sim.rotation @ poses[:, :3, :3]
     out[:, :3, 3] = sim.scale * poses[:, :3, 3] @ sim.rotation.T + sim.translation
@@ -189,7 +134,7 @@ def fit_alignment(est: np.ndarray, gt: np.ndarray, mode: str) -> Similarity:
     Returns:
       The `Similarity` mapping the estimate onto the ground truth (`scale` is the scale found).
     """
-    est, gt = _check_poses(est, "estimate"), _check_poses(gt, "ground truth")
+    est, gt = check_poses(est, "estimate"), check_poses(gt, "ground truth")
     if len(est) != len(gt):
         raise ValueError(f"alignment needs corresponding poses, got {len(est)} and {len(gt)}")
     if mode not in ALIGN_MODES:

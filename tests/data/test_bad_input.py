@@ -115,7 +115,7 @@ def test_tum_malformed_and_missing_entries(tum_copy):
     gt = (tum_copy / "groundtruth.txt").read_text().splitlines()
     (tum_copy / "rgb.txt").write_text("\n".join(text) + "\n")
     (tum_copy / "groundtruth.txt").write_text("\n".join(gt[:4] + ["1 2 3"] + gt[4:]) + "\n")
-    with pytest.raises(ValueError, match=r"groundtruth.txt:5: expected 'timestamp tx ty tz qx qy qz qw'"):
+    with pytest.raises(ValueError, match=r"groundtruth.txt:5: expected 8 numbers, got 3 \(timestamp tx ty tz qx qy qz qw\)"):
         open_tum(tum_copy)
 
 

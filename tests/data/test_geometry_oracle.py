@@ -10,15 +10,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from jaxvo.data import open_sequence, poses, synth
+from jaxvo.data import open_sequence, synth
 from jaxvo.geometry import warp  # first-party: a broken import must fail, not skip
+from jaxvo.poses import se3
 
 
 def _photometric_error(seq, t, scale=None):
     src = seq.load_image(t).astype(np.float32) / 255
     tgt = seq.load_image(t + 1).astype(np.float32) / 255
     depth = seq.load_depth(t + 1)
-    T = poses.inverse(seq.gt_poses[t]) @ seq.gt_poses[t + 1]
+    T = se3.inverse(seq.gt_poses[t]) @ seq.gt_poses[t + 1]
     out, valid = warp.inverse_warp(src[None], depth[None, ..., None], T[None].astype(np.float32), seq.K[None].astype(np.float32))
     mask = (np.asarray(valid)[0, ..., 0] > 0) & (depth > 0)
     err = np.abs(np.asarray(out)[0] - tgt).mean(-1)[mask]

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from jaxvo.data import kitti, open_sequence, poses, synth
+from jaxvo.data import kitti, open_sequence, synth
+from jaxvo.poses import files, se3
 SIZE = (32, 96)  # as conftest.py
 
 
@@ -28,8 +29,8 @@ def test_kitti_gt_is_for_cam2_with_identity_first_pose(kitti_root):
     np.testing.assert_allclose(seq.gt_poses[0], np.eye(4), atol=1e-9)
     # Relative motions equal those of the rendered cam2 (to the %e precision of poses/XX.txt).
     for i, j in [(0, 1), (3, 7), (10, 11)]:
-        rel = poses.inverse(seq.gt_poses[i]) @ seq.gt_poses[j]
-        ref = poses.inverse(plan.T_w_cam[i]) @ plan.T_w_cam[j]
+        rel = se3.inverse(seq.gt_poses[i]) @ seq.gt_poses[j]
+        ref = se3.inverse(plan.T_w_cam[i]) @ plan.T_w_cam[j]
         np.testing.assert_allclose(rel, ref, atol=2e-5)
     np.testing.assert_allclose(seq.meta["T_cam0_cam"][:3, 3], [-0.06, 0, 0], atol=1e-9)
 
@@ -43,6 +44,6 @@ def test_kitti_calib_has_pykitti_keys(kitti_root):
 
 def test_kitti_poses_round_trip(tmp_path):
     rng = np.random.default_rng(0)
-    T = poses.from_rt(np.linalg.qr(rng.normal(size=(4, 3, 3)))[0], rng.normal(size=(4, 3)))
-    kitti.write_poses(tmp_path / "p.txt", T)
-    np.testing.assert_allclose(kitti.read_poses(tmp_path / "p.txt"), T, atol=1e-5)
+    T = se3.from_rt(np.linalg.qr(rng.normal(size=(4, 3, 3)))[0], rng.normal(size=(4, 3)))
+    files.write_kitti(tmp_path / "p.txt", T, fmt="e")  # as the renderer writes poses/XX.txt
+    np.testing.assert_allclose(files.read_kitti(tmp_path / "p.txt"), T, atol=1e-5)

@@ -5,9 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from jaxvo.data import associate, open_sequence, synth
+from jaxvo.data import open_sequence, synth
+from jaxvo.poses.associate import associate
 from jaxvo.data.camera import FREIBURG, make_K
-from jaxvo.data.tum import open_tum, read_groundtruth
+from jaxvo.data.tum import open_tum
+from jaxvo.poses import files, se3
 SIZE = (32, 96)  # as conftest.py
 
 
@@ -55,9 +57,12 @@ def test_tum_round_trip(tum_dir):
 def test_tum_groundtruth_is_100hz_with_header(tum_dir):
     text = (tum_dir / "groundtruth.txt").read_text().splitlines()
     assert text[0] == "# ground truth trajectory" and text[2] == "# timestamp tx ty tz qx qy qz qw"
-    s, _, q = read_groundtruth(tum_dir / "groundtruth.txt")
-    np.testing.assert_allclose(np.diff(s), 0.01, atol=1e-4)
-    np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1, atol=1e-3)
+    raw = np.loadtxt(tum_dir / "groundtruth.txt")  # %.4f numbers, 8 a line
+    np.testing.assert_allclose(np.diff(raw[:, 0]), 0.01, atol=1e-4)
+    np.testing.assert_allclose(np.linalg.norm(raw[:, 4:], axis=1), 1, atol=1e-3)
+    traj = files.read_tum(tum_dir / "groundtruth.txt")  # the reader of the loader and of eval
+    np.testing.assert_allclose(traj.poses[:, :3, 3], raw[:, 1:4])
+    np.testing.assert_allclose(traj.poses[:, :3, :3], se3.quat_to_matrix(raw[:, 4:]), atol=1e-12)
 
 
 def test_tum_freiburg_intrinsics_scaled_to_image_size(tum_dir, tmp_path):

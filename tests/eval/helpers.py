@@ -6,8 +6,8 @@ import pathlib
 
 import numpy as np
 
-from jaxvo.eval import formats
-from jaxvo.eval.trajectory import chain_relative, relative_poses
+from jaxvo.poses import se3
+from jaxvo.poses.se3 import chain_relative, relative_poses
 
 REAL = pathlib.Path(__file__).resolve().parents[1] / "data" / "real"  # copied benchmark files
 
@@ -15,7 +15,7 @@ REAL = pathlib.Path(__file__).resolve().parents[1] / "data" / "real"  # copied b
 def random_rotation(rng: np.random.Generator) -> np.ndarray:
     """A uniformly random rotation matrix."""
     q = rng.normal(size=4)
-    return formats.quat_to_rotation(q)
+    return se3.quat_to_matrix(q)
 
 
 def random_rigid(rng: np.random.Generator, scale: float = 5.0) -> np.ndarray:
@@ -53,6 +53,6 @@ def perturb(poses: np.ndarray, seed: int = 1, sigma_t: float = 0.05,
         theta = np.linalg.norm(axis_angle)
         q = np.concatenate([np.sin(theta / 2) * axis_angle / max(theta, 1e-12),
                             [np.cos(theta / 2)]])
-        noise[k, :3, :3] = formats.quat_to_rotation(q)
+        noise[k, :3, :3] = se3.quat_to_matrix(q)
         noise[k, :3, 3] = rng.normal(scale=sigma_t, size=3)
     return chain_relative(rel @ noise, poses[0])

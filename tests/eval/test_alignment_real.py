@@ -23,8 +23,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from jaxvo.eval import metrics
 from jaxvo.eval.trajectory import align, fit_alignment
+from jaxvo.poses.associate import associate
 
 
 @pytest.fixture(scope="module", params=["kitti00", "fr2desk"])
@@ -34,7 +34,7 @@ def pair(request):
         gt, est = request.getfixturevalue("kitti00")
         return "kitti00", est, gt
     gt, est = request.getfixturevalue("fr2desk")
-    ia, ib = metrics.associate(gt.stamps, est.stamps, max_difference=0.02)
+    ia, ib = associate(gt.stamps, est.stamps, max_dt=0.02).T
     return "fr2desk", est.poses[ib], gt.poses[ia]
 
 

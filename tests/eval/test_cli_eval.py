@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from jaxvo.cli import main
-from jaxvo.eval import formats
+from jaxvo.poses import files
 
 from .helpers import REAL, perturb, synthetic_drive
 
@@ -51,8 +51,8 @@ def test_default_alignment_is_scale_and_reports_the_scale_found(tmp_path, capsys
     est = perturb(gt)
     est[:, :3, 3] *= 0.25  # monocular: arbitrary scale
     g, e = tmp_path / "gt.txt", tmp_path / "est.txt"
-    formats.write_kitti(g, gt)
-    formats.write_kitti(e, est)
+    files.write_kitti(g, gt)
+    files.write_kitti(e, est)
     r = _json(capsys, ["--gt", str(g), "--est", str(e), "--lengths", "20,40"])
     assert r["align"] == "scale"
     assert r["scale"] == pytest.approx(4.0, rel=0.05)
@@ -96,8 +96,8 @@ def test_plot_several_named_estimates(tmp_path):
 def test_too_short_sequence_gives_null_with_warning(tmp_path, capsys):
     gt = synthetic_drive(40, seed=0)  # about 40 m: no 100 m segment
     g, e = tmp_path / "gt.txt", tmp_path / "est.txt"
-    formats.write_kitti(g, gt)
-    formats.write_kitti(e, perturb(gt))
+    files.write_kitti(g, gt)
+    files.write_kitti(e, perturb(gt))
     assert main(["eval", "--gt", str(g), "--est", str(e), "--json"]) == 0
     captured = capsys.readouterr()
     r = json.loads(captured.out)  # strict JSON: NaN is written as null
@@ -115,17 +115,17 @@ def test_too_short_sequence_gives_null_with_warning(tmp_path, capsys):
 def test_bad_input_is_one_clear_line_with_exit_code_2(tmp_path, capsys, case, message):
     gt = synthetic_drive(30)
     g, e = tmp_path / "gt.txt", tmp_path / "est.txt"
-    formats.write_kitti(g, gt)
+    files.write_kitti(g, gt)
     argv = ["eval", "--gt", str(g), "--est", str(e)]
     if case == "mismatch":
-        formats.write_kitti(e, gt[:-1])
+        files.write_kitti(e, gt[:-1])
     elif case == "bad_line":
-        e.write_text(formats.kitti_line(gt[0]) + "\n1 2 3\n")
+        e.write_text(files.kitti_line(gt[0]) + "\n1 2 3\n")
     elif case == "formats":
-        formats.write_tum(e, np.arange(30.0), gt)
+        files.write_tum(e, np.arange(30.0), gt)
     elif case == "lengths_tum":
-        formats.write_tum(g, np.arange(30.0), gt)
-        formats.write_tum(e, np.arange(30.0), gt)
+        files.write_tum(g, np.arange(30.0), gt)
+        files.write_tum(e, np.arange(30.0), gt)
         argv += ["--lengths", "10,20"]
     elif case == "missing":
         argv[-1] = str(tmp_path / "nope.txt")

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from jaxvo.eval import formats
+from jaxvo.poses import files, se3
 
 from .helpers import REAL, random_rotation, synthetic_drive
 
@@ -24,7 +24,7 @@ def test_real_files_read_with_expected_sizes(kitti00, fr2desk):
 
 def test_tum_repeated_stamp_keeps_last_line_with_warning():
     with pytest.warns(UserWarning, match="line 10863 repeats line 10862"):
-        traj = formats.read_tum(REAL / "fr2_desk_groundtruth.txt")
+        traj = files.read_tum(REAL / "fr2_desk_groundtruth.txt")
     k = np.searchsorted(traj.stamps, 1311868229.5760)
     np.testing.assert_allclose(traj.poses[k, :3, 3], [1.4044, 0.9614, 1.3683])
 
@@ -32,27 +32,27 @@ def test_tum_repeated_stamp_keeps_last_line_with_warning():
 def test_kitti_round_trip_is_exact(tmp_path):
     poses = synthetic_drive(20, seed=1)
     path = tmp_path / "traj.txt"
-    formats.write_kitti(path, poses)
-    np.testing.assert_array_equal(formats.read_kitti(path), poses)
-    assert formats.detect_format(path) == "kitti"
+    files.write_kitti(path, poses)
+    np.testing.assert_array_equal(files.read_kitti(path), poses)
+    assert files.detect_format(path) == "kitti"
 
 
 def test_tum_round_trip(tmp_path):
     poses = synthetic_drive(20, seed=2)
     stamps = 1311868163.8697 + np.arange(20) / 30.0
     path = tmp_path / "traj.tum"
-    formats.write_tum(path, stamps, poses)
-    back = formats.read_tum(path)
+    files.write_tum(path, stamps, poses)
+    back = files.read_tum(path)
     np.testing.assert_array_equal(back.stamps, stamps)
     np.testing.assert_allclose(back.poses, poses, atol=1e-12)
-    assert formats.detect_format(path) == "tum"
+    assert files.detect_format(path) == "tum"
 
 
 def _rotation_near(rng, angle):
     """A rotation by `angle` about a random axis."""
     axis = rng.normal(size=3)
     axis /= np.linalg.norm(axis)
-    return formats.quat_to_rotation(np.concatenate([np.sin(angle / 2) * axis,
+    return se3.quat_to_matrix(np.concatenate([np.sin(angle / 2) * axis,
                                                     [np.cos(angle / 2)]]))
 
 
@@ -62,9 +62,9 @@ def _rotation_near(rng, angle):
 def test_rotation_quaternion_round_trip_at_all_angles(seed, angle):
     rng = np.random.default_rng(seed)
     R = random_rotation(rng) if angle is None else _rotation_near(rng, angle)
-    q = formats.rotation_to_quat(R)
+    q = se3.matrix_to_quat(R)
     assert q[3] >= 0 and np.linalg.norm(q) == pytest.approx(1.0)
-    np.testing.assert_allclose(formats.quat_to_rotation(q), R, atol=1e-12)
+    np.testing.assert_allclose(se3.quat_to_matrix(q), R, atol=1e-12)
 
 
 def test_tum_reader_skips_comments_blank_nan_and_zero_quaternion_lines(tmp_path):
@@ -79,20 +79,20 @@ def test_tum_reader_skips_comments_blank_nan_and_zero_quaternion_lines(tmp_path)
         "5.0\t1 2 3 0 0 1 0\n"
     )
     with pytest.warns(UserWarning, match="skipped 2 line"):
-        traj = formats.read_tum(path)
+        traj = files.read_tum(path)
     np.testing.assert_array_equal(traj.stamps, [1.0, 2.0, 5.0])
     np.testing.assert_allclose(traj.poses[0, :3, :3], np.eye(3))
     np.testing.assert_allclose(traj.poses[2, :3, :3], np.diag([-1.0, -1.0, 1.0]), atol=1e-15)
 
 
 @pytest.mark.parametrize("reader,good,bad,message", [
-    (formats.read_kitti, " ".join(["0"] * 12), " ".join(["0"] * 11),
+    (files.read_kitti, " ".join(["0"] * 12), " ".join(["0"] * 11),
      "expected 12 numbers, got 11"),
-    (formats.read_kitti, " ".join(["0"] * 12), " ".join(["0"] * 11 + ["x1"]),
+    (files.read_kitti, " ".join(["0"] * 12), " ".join(["0"] * 11 + ["x1"]),
      "cannot parse 'x1'"),
-    (formats.read_kitti, " ".join(["0"] * 12), " ".join(["0"] * 11 + ["inf"]), "non-finite"),
-    (formats.read_tum, "0 0 0 0 0 0 0 1", "1 0 0 0 0 0 1", "expected 8 numbers, got 7"),
-    (formats.read_tum, "0 0 0 0 0 0 0 1", "1 0 0 0 0 0 0 one", "cannot parse 'one'"),
+    (files.read_kitti, " ".join(["0"] * 12), " ".join(["0"] * 11 + ["inf"]), "non-finite"),
+    (files.read_tum, "0 0 0 0 0 0 0 1", "1 0 0 0 0 0 1", "expected 8 numbers, got 7"),
+    (files.read_tum, "0 0 0 0 0 0 0 1", "1 0 0 0 0 0 0 one", "cannot parse 'one'"),
 ])
 def test_bad_line_error_names_file_and_line(tmp_path, reader, good, bad, message):
     path = tmp_path / "bad.txt"
@@ -106,42 +106,42 @@ def test_empty_file_and_undetectable_format_raise(tmp_path):
     empty = tmp_path / "empty.txt"
     empty.write_text("# nothing\n\n")
     with pytest.raises(ValueError, match="no poses"):
-        formats.read_kitti(empty)
+        files.read_kitti(empty)
     with pytest.raises(ValueError, match="no poses"):
-        formats.detect_format(empty)
+        files.detect_format(empty)
     odd = tmp_path / "odd.txt"
     odd.write_text("1 2 3\n")
     with pytest.raises(ValueError, match=rf"{odd}:1: cannot detect .* 3 columns"):
-        formats.read_trajectory(odd)
+        files.read_trajectory(odd)
 
 
 def test_missing_file_raises_file_not_found(tmp_path):
     with pytest.raises(FileNotFoundError):
-        formats.read_trajectory(tmp_path / "nope.txt")
+        files.read_trajectory(tmp_path / "nope.txt")
 
 
 def test_trajectory_writer_flushes_every_pose_and_appends(tmp_path):
     poses = synthetic_drive(6, seed=3)
     k, t = tmp_path / "traj_kitti.txt", tmp_path / "traj_tum.txt"
-    w = formats.TrajectoryWriter(k, t)
+    w = files.TrajectoryWriter(k, t)
     for i in range(3):
         w.write(poses[i], stamp=0.1 * i)
         # Readable while still open: what an interrupted run leaves behind.
-        assert len(formats.read_kitti(k)) == i + 1
-        assert len(formats.read_tum(t).stamps) == i + 1
+        assert len(files.read_kitti(k)) == i + 1
+        assert len(files.read_tum(t).stamps) == i + 1
     w.close()
-    with formats.TrajectoryWriter(k, t, append=True) as w:
+    with files.TrajectoryWriter(k, t, append=True) as w:
         assert w.count == 3
         for i in range(3, 6):
             w.write(poses[i])  # no stamp: the frame index
-    np.testing.assert_array_equal(formats.read_kitti(k), poses)
-    back = formats.read_tum(t)
+    np.testing.assert_array_equal(files.read_kitti(k), poses)
+    back = files.read_tum(t)
     np.testing.assert_allclose(back.stamps, [0.0, 0.1, 0.2, 3.0, 4.0, 5.0])
     np.testing.assert_allclose(back.poses, poses, atol=1e-12)
     assert t.read_text().count("#") == 1  # one header, not one per session
 
 
 def test_trajectory_writer_rejects_bad_pose_shape(tmp_path):
-    with formats.TrajectoryWriter(tmp_path / "a.txt", tmp_path / "b.txt") as w:
+    with files.TrajectoryWriter(tmp_path / "a.txt", tmp_path / "b.txt") as w:
         with pytest.raises(ValueError, match=r"shape \(4, 4\)"):
             w.write(np.eye(3))

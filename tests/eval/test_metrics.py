@@ -9,7 +9,8 @@ import pytest
 
 from jaxvo.eval import metrics
 from jaxvo.eval.report import evaluate
-from jaxvo.eval.trajectory import apply_similarity, identity_similarity, inverse
+from jaxvo.eval.trajectory import apply_similarity, identity_similarity
+from jaxvo.poses.se3 import inverse
 
 from .helpers import perturb, random_rigid, synthetic_drive
 
@@ -251,21 +252,6 @@ def test_rpe_drops_pairs_without_ground_truth_nearby():
     assert r["n_pairs"] == 42 + 60
 
 
-def test_associate_is_greedy_one_to_one_within_threshold():
-    gt = np.array([0.00, 0.010, 0.030, 1.00])
-    est = np.array([0.004, 0.012, 0.5, 1.0199, 1.02])
-    ia, ib = metrics.associate(gt, est, max_difference=0.02)
-    # 0.010-0.012 (diff .002) first, then 0.00-0.004; 0.030 is free but 0.012 is taken;
-    # 1.0199 is within 0.02 of 1.00, 1.02 is not (strict).
-    assert list(zip(ia, ib)) == [(0, 0), (1, 1), (3, 3)]
-
-
-def test_associate_threshold_is_strict():
-    # 0.25 and 0.5 are exact in binary: a difference equal to the threshold is rejected.
-    ia, _ = metrics.associate(np.array([0.5, 2.0]), np.array([0.75, 2.125]), max_difference=0.25)
-    assert list(ia) == [1]
-
-
 def _sfmlearner_compute_ate(gtruth_xyz, pred_xyz_o):
     """SfMLearner kitti_eval/pose_evaluation_utils.py `compute_ate`, transcribed."""
     offset = gtruth_xyz[0] - pred_xyz_o[0]
@@ -366,6 +352,6 @@ def test_tum_shorter_than_delta_gives_labelled_nan():
 
 def metrics_traj(stamps, poses):
     """A `Trajectory` from stamps and poses."""
-    from jaxvo.eval.formats import Trajectory
+    from jaxvo.poses.files import Trajectory
 
     return Trajectory(poses=poses, stamps=stamps)

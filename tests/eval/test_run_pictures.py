@@ -12,7 +12,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from jaxvo.eval import Trajectory, evaluate, formats, rpe, rpe_pairs
+from jaxvo.eval import Trajectory, evaluate, rpe, rpe_pairs
+from jaxvo.poses import files
 from jaxvo.eval.plots import (ERRORS_PNG, ERRORS_SIZE_PX, TRAJECTORY_PNG, TRAJECTORY_SIZE_PX,
                               run_pictures)
 
@@ -116,8 +117,8 @@ def test_bad_input_raises():
 def _run_dir(tmp_path, poses, stamps):
     out = tmp_path / "run"
     out.mkdir()
-    formats.write_kitti(out / "poses_kitti.txt", poses)
-    formats.write_tum(out / "poses_tum.txt", stamps, poses)
+    files.write_kitti(out / "poses_kitti.txt", poses)
+    files.write_tum(out / "poses_tum.txt", stamps, poses)
     (out / "metrics.json").write_text("{}\n")
     return out
 

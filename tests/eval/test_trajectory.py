@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 from jaxvo.eval import trajectory as tr
 from jaxvo.eval.metrics import ate_rmse
+from jaxvo.poses import se3
 
 from .helpers import perturb, random_rigid, random_rotation, synthetic_drive
 
@@ -25,7 +26,7 @@ def _yaw(theta: float, t=(0.0, 0.0, 0.0)) -> np.ndarray:
 def test_chain_relative_follows_T_w_t_equals_T_w_prev_at_T_prev_cur():
     # Every step: move 1 m forward (camera z) and turn 90 deg: a 1 m square, back at start.
     step = _yaw(np.pi / 2, (0.0, 0.0, 1.0))
-    traj = tr.chain_relative(np.stack([step] * 4))
+    traj = se3.chain_relative(np.stack([step] * 4))
     np.testing.assert_allclose(traj[0], np.eye(4))
     np.testing.assert_allclose(traj[1, :3, 3], [0, 0, 1], atol=1e-12)
     np.testing.assert_allclose(traj[2, :3, 3], [1, 0, 1], atol=1e-12)  # turned +90 about y
@@ -36,16 +37,16 @@ def test_chain_relative_and_relative_poses_are_inverses():
     traj = synthetic_drive(50, seed=2)
     start = random_rigid(np.random.default_rng(0))
     moved = start @ traj
-    rel = tr.relative_poses(moved)
+    rel = se3.relative_poses(moved)
     assert rel.shape == (49, 4, 4)
-    np.testing.assert_allclose(tr.chain_relative(rel, moved[0]), moved, atol=1e-9)
+    np.testing.assert_allclose(se3.chain_relative(rel, moved[0]), moved, atol=1e-9)
 
 
 def test_inverse_of_rigid_transform():
     rng = np.random.default_rng(3)
     T = np.stack([random_rigid(rng) for _ in range(5)])
-    np.testing.assert_allclose(tr.inverse(T) @ T, np.tile(np.eye(4), (5, 1, 1)), atol=1e-12)
-    np.testing.assert_allclose(tr.inverse(T), np.linalg.inv(T), atol=1e-12)
+    np.testing.assert_allclose(se3.inverse(T) @ T, np.tile(np.eye(4), (5, 1, 1)), atol=1e-12)
+    np.testing.assert_allclose(se3.inverse(T), np.linalg.inv(T), atol=1e-12)
 
 
 @settings(max_examples=40, deadline=None)
@@ -113,8 +114,8 @@ def test_scale_mode_is_least_squares_over_positions_relative_to_first_frame():
     est = perturb(gt, seed=3, sigma_t=0.2)
     est = random_rigid(np.random.default_rng(2)) @ est  # a different world frame
     sim = tr.fit_alignment(est, gt, "scale")
-    p = (tr.inverse(est[0]) @ est)[:, :3, 3]
-    g = (tr.inverse(gt[0]) @ gt)[:, :3, 3]
+    p = (se3.inverse(est[0]) @ est)[:, :3, 3]
+    g = (se3.inverse(gt[0]) @ gt)[:, :3, 3]
     assert sim.scale == pytest.approx(np.sum(g * p) / np.sum(p * p), rel=1e-12)
     aligned = tr.apply_similarity(est, sim)
     np.testing.assert_allclose(aligned[0], gt[0], atol=1e-9)  # placed on the first GT pose

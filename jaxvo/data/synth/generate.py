@@ -23,6 +23,7 @@ from tqdm import tqdm
 
 from jaxvo.data import image_io, kitti, tum
 from jaxvo.data.synth import presets, render
+from jaxvo.poses import files
 
 _PLAN: render.Plan | None = None
 
@@ -61,7 +62,7 @@ def _layout(plan: render.Plan, tmp: Path) -> tuple[Path, list[tuple], dict]:
         (tmp / "poses").mkdir()
         kitti.write_calib(d / "calib.txt", plan.K, render.KITTI_T2)
         kitti.write_times(d / "times.txt", plan.stamps)
-        kitti.write_poses(tmp / "poses" / f"{seq}.txt", plan.gt_poses)
+        files.write_kitti(tmp / "poses" / f"{seq}.txt", plan.gt_poses, fmt="e")  # %e, as KITTI's own
         jobs = [(i, d / "image_2" / f"{i:06d}.png", d / "depth_2" / f"{i:06d}.png", kitti.DEPTH_SCALE) for i in range(plan.num_frames)]
         return d, jobs, {"poses": f"poses/{seq}.txt"}
     d = tmp / f"rgbd_dataset_synth_{seq}"
@@ -72,7 +73,8 @@ def _layout(plan: render.Plan, tmp: Path) -> tuple[Path, list[tuple], dict]:
     dep = [f"depth/{t:.6f}.png" for t in plan.depth_stamps]
     tum.write_list(d / "rgb.txt", "color images", plan.stamps, rgb, bag)
     tum.write_list(d / "depth.txt", "depth maps", plan.depth_stamps, dep, bag)
-    tum.write_groundtruth(d / "groundtruth.txt", plan.gt_stamps, plan.gt_poses, bag)
+    header = f"# ground truth trajectory\n# file: '{bag}'\n{files.TUM_HEADER}"  # as TUM's own, %.4f
+    files.write_tum(d / "groundtruth.txt", plan.gt_stamps, plan.gt_poses, fmt=".4f", header=header)
     K = plan.K
     (d / "camera.txt").write_text(f"# fx fy cx cy (px) at {plan.size[1]}x{plan.size[0]}, pixel centres at integers\n{K[0, 0]:.6f} {K[1, 1]:.6f} {K[0, 2]:.6f} {K[1, 2]:.6f}\n")
     jobs = [(i, d / rgb[i], d / dep[i], tum.DEPTH_SCALE) for i in range(plan.num_frames)]

@@ -19,8 +19,8 @@ from typing import Callable
 
 import numpy as np
 
-from jaxvo.data import poses
 from jaxvo.data.synth import scene as scene_lib
+from jaxvo.poses import se3
 
 Path = Callable[[np.ndarray], np.ndarray]
 
@@ -110,7 +110,7 @@ def drive(rng: np.random.Generator, duration: float) -> tuple[Path, np.ndarray]:
         roll = amp * (np.sin(2 * np.pi * f_r * t + ph[1]) - np.sin(ph[1]))
         y = 0.02 * (np.sin(2 * np.pi * f_h * t + ph[2]) - np.sin(ph[2]))
         R = _rot_y(yaw) @ _rot_x(pitch) @ _rot_z(roll)
-        return poses.from_rt(R, np.stack([x, y, z], -1))
+        return se3.from_rt(R, np.stack([x, y, z], -1))
 
     s_end = svals[-1] + 20
     return path, xz[: int(s_end / ds) + 1]
@@ -178,7 +178,7 @@ def handheld(rng: np.random.Generator, duration: float, room: scene_lib.Scene, t
         u = np.asarray(t, np.float64) / knot
         eye, at = _bspline(ctrl, u), _bspline(tgt, u)
         roll = np.deg2rad(3) * (np.sin(2 * np.pi * fr[0] * u + ph[0]) + 0.5 * np.sin(2 * np.pi * fr[1] * 2.3 * u + ph[1]))
-        return poses.from_rt(look_at(eye, at) @ _rot_z(roll), eye)
+        return se3.from_rt(look_at(eye, at) @ _rot_z(roll), eye)
 
     return path
 
@@ -202,9 +202,9 @@ def keyframes(keys: np.ndarray) -> tuple[Path, float]:
     """
     t0 = keys[0, 0]
     grid = np.arange(0.0, keys[-1, 0] - t0, 0.1)
-    reg = poses.interpolate(keys[:, 0] - t0, keys[:, 1:4], keys[:, 4:], grid)  # regular 10 Hz
+    reg = se3.interpolate(keys[:, 0] - t0, keys[:, 1:4], keys[:, 4:], grid)  # regular 10 Hz
     p = reg[:, :3, 3]
-    q = poses.matrix_to_quat(reg[:, :3, :3])
+    q = se3.matrix_to_quat(reg[:, :3, :3])
     pp = np.concatenate([p[:1], p, p[-1:]])
 
     def path(t: np.ndarray) -> np.ndarray:
@@ -214,6 +214,6 @@ def keyframes(keys: np.ndarray) -> tuple[Path, float]:
         p0, p1, p2, p3 = pp[i], pp[i + 1], pp[i + 2], pp[np.minimum(i + 3, len(pp) - 1)]
         pos = 0.5 * (2 * p1 + (-p0 + p2) * f + (2 * p0 - 5 * p1 + 4 * p2 - p3) * f**2 + (-p0 + 3 * p1 - 3 * p2 + p3) * f**3)
         j = np.minimum(i + 1, len(q) - 1)
-        return poses.from_rt(poses.quat_to_matrix(poses.slerp(q[i], q[j], f[:, 0])), pos)
+        return se3.from_rt(se3.quat_to_matrix(se3.slerp(q[i], q[j], f[:, 0])), pos)
 
     return path, float(grid[-1])

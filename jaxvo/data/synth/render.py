@@ -13,7 +13,7 @@ import zlib
 
 import numpy as np
 
-from jaxvo.data import poses
+from jaxvo.poses import se3
 from jaxvo.data.synth import materials, paths, presets, raycast, scene as scene_lib, shade, textures
 from jaxvo.data.camera import scale_intrinsics
 
@@ -101,7 +101,7 @@ def make_plan(preset: presets.Preset | str, seq: str = "00", *, frames: int | No
         scn = scene_lib.town(xz, geo, cam_height=preset.cam_height, dense=preset.geometry == "virtual")
         T_w_c0 = path(stamps)
         T_w_c0[0] = np.eye(4)  # exactly, as KITTI's pose 0
-        T_w_cam = T_w_c0 @ poses.from_rt(np.eye(3), -KITTI_T2)
+        T_w_cam = T_w_c0 @ se3.from_rt(np.eye(3), -KITTI_T2)
         dstamps, T_w_depth, gt_stamps, gt = stamps, T_w_cam, stamps, T_w_c0
     else:
         lead = 0.5  # s of ground truth before the first frame and after the last
@@ -139,7 +139,7 @@ def make_plan(preset: presets.Preset | str, seq: str = "00", *, frames: int | No
 
 def _desk_point(keys: np.ndarray) -> np.ndarray:
     """Median (x, y) where the optical axes of a TUM path meet the desk plane z = 0.75 m."""
-    R = poses.quat_to_matrix(keys[:, 4:])
+    R = se3.quat_to_matrix(keys[:, 4:])
     f = R[:, :, 2]
     ok = f[:, 2] < -0.1
     s = (0.75 - keys[ok, 3]) / f[ok, 2]

@@ -1,4 +1,7 @@
-"""Stamp association as TUM RGB-D's `associate.py`: greedy, best-first, one-to-one.
+"""Stamp association as TUM RGB-D's `associate.py` and `evaluate_ate.py`: greedy, best-first, one-to-one.
+
+The one association of jaxvo: the TUM loader pairs depth maps with images by it, and the ATE
+of `jaxvo.eval` pairs estimated with true poses by it.
 
 All pairs `(a_i, b_j)` with `|a_i - (b_j + offset)| < max_dt` are sorted by that difference
 and accepted smallest first, each stamp used at most once.

@@ -1,4 +1,4 @@
-"""Both stamp associations (jaxvo.data.associate, jaxvo.eval.metrics.associate) against TUM's associate.py.
+"""jaxvo.poses.associate (the one stamp association: TUM loader and ATE) against TUM's associate.py.
 
 `_tum_associate` is a transcription of `associate()` of the TUM RGB-D tools' associate.py:
 every candidate `(a, b)` with `|a - (b + offset)| < max_difference`, sorted as the tuples
@@ -12,8 +12,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from jaxvo.data import associate as data_associate
-from jaxvo.eval import metrics
+from jaxvo.poses.associate import associate
 
 
 def _tum_associate(first_stamps, second_stamps, offset, max_difference):
@@ -39,19 +38,25 @@ case = st.tuples(stamps, stamps, st.sampled_from([0.0, 1 / 64, -3 / 64, 0.01]),
 
 @settings(max_examples=150, deadline=None)
 @given(case, st.randoms(use_true_random=False))
-def test_data_associate_is_tum_associate(c, rnd):
+def test_associate_is_tum_associate(c, rnd):
     a, b, offset, max_dt = c
     rnd.shuffle(a)
-    rnd.shuffle(b)  # data.associate accepts any order
-    pairs = data_associate(np.array(a), np.array(b), max_dt=max_dt, offset=offset)
+    rnd.shuffle(b)  # any order
+    pairs = associate(np.array(a), np.array(b), max_dt=max_dt, offset=offset)
     assert sorted((a[i], b[j]) for i, j in pairs) == _tum_associate(a, b, offset, max_dt)
     assert list(pairs[:, 0]) == sorted(pairs[:, 0])
 
 
-@settings(max_examples=150, deadline=None)
-@given(case)
-def test_metrics_associate_is_tum_associate(c):
-    a, b, offset, max_dt = c
-    a, b = sorted(a), sorted(b)  # metrics.associate takes increasing stamps
-    ia, ib = metrics.associate(np.array(a), np.array(b), max_difference=max_dt, offset=offset)
-    assert list(zip((a[i] for i in ia), (b[j] for j in ib))) == _tum_associate(a, b, offset, max_dt)
+def test_associate_is_greedy_one_to_one_within_threshold():
+    gt = np.array([0.00, 0.010, 0.030, 1.00])
+    est = np.array([0.004, 0.012, 0.5, 1.0199, 1.02])
+    ia, ib = associate(gt, est, max_dt=0.02).T
+    # 0.010-0.012 (diff .002) first, then 0.00-0.004; 0.030 is free but 0.012 is taken;
+    # 1.0199 is within 0.02 of 1.00, 1.02 is not (strict).
+    assert list(zip(ia, ib)) == [(0, 0), (1, 1), (3, 3)]
+
+
+def test_associate_threshold_is_strict():
+    # 0.25 and 0.5 are exact in binary: a difference equal to the threshold is rejected.
+    ia, _ = associate(np.array([0.5, 2.0]), np.array([0.75, 2.125]), max_dt=0.25).T
+    assert list(ia) == [1]

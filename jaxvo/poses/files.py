@@ -20,10 +20,13 @@ from typing import NamedTuple
 
 import numpy as np
 
+from jaxvo.poses.se3 import matrix_to_quat, quat_to_matrix
+
 KITTI = "kitti"
 TUM = "tum"
 FORMATS = (KITTI, TUM)
 _N_COLUMNS = {KITTI: 12, TUM: 8}
+_LAYOUT = {12: "the top 3x4 of a pose, row-major", 8: "timestamp tx ty tz qx qy qz qw"}
 
 
 class Trajectory(NamedTuple):
@@ -36,74 +39,6 @@ class Trajectory(NamedTuple):
 
     poses: np.ndarray
     stamps: np.ndarray | None = None
-
-
-# --------------------------------------------------------------------------------------------
-# Quaternions (x, y, z, w), scalar last as in TUM files.
-
-
-def quat_to_rotation(q: np.ndarray) -> np.ndarray:
-    """Rotation matrices from unit quaternions (normalised here).
-
-    Args:
-      q: `(..., 4)` quaternions `(qx, qy, qz, qw)`, not necessarily unit.
-
-    Returns:
-      `(..., 3, 3)` rotation matrices.
-    """
-    q = np.asarray(q, dtype=np.float64)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    x, y, z, w = np.moveaxis(q, -1, 0)
-    r = np.stack(
-        [
-            1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w),
-            2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w),
-            2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y),
-        ],
-        axis=-1,
-    )
-    return r.reshape(q.shape[:-1] + (3, 3))
-
-
-def rotation_to_quat(r: np.ndarray) -> np.ndarray:
-    """Unit quaternions `(qx, qy, qz, qw)` with `qw >= 0` from rotation matrices.
-
-    Uses the largest-pivot (Shepperd) branch per matrix so it is accurate for all angles.
-
-    Args:
-      r: `(..., 3, 3)` rotation matrices.
-
-    Returns:
-      `(..., 4)` unit quaternions, scalar last.
-    """
-    r = np.asarray(r, dtype=np.float64)
-    flat = r.reshape(-1, 3, 3)
-    m00, m11, m22 = flat[:, 0, 0], flat[:, 1, 1], flat[:, 2, 2]
-    # Candidates 4*q_k^2 for k = w, x, y, z; pick the largest to divide by.
-    diag = np.stack(
-        [1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22],
-        axis=-1,
-    )
-    k = np.argmax(diag, axis=-1)
-    s = 2.0 * np.sqrt(np.maximum(diag[np.arange(len(k)), k], 1e-300))
-    d21 = flat[:, 2, 1] - flat[:, 1, 2]
-    d02 = flat[:, 0, 2] - flat[:, 2, 0]
-    d10 = flat[:, 1, 0] - flat[:, 0, 1]
-    s01 = flat[:, 0, 1] + flat[:, 1, 0]
-    s02 = flat[:, 0, 2] + flat[:, 2, 0]
-    s12 = flat[:, 1, 2] + flat[:, 2, 1]
-    q = np.empty((len(k), 4))
-    cases = [
-        (0, np.stack([d21 / s, d02 / s, d10 / s, s / 4], -1)),
-        (1, np.stack([s / 4, s01 / s, s02 / s, d21 / s], -1)),
-        (2, np.stack([s01 / s, s / 4, s12 / s, d02 / s], -1)),
-        (3, np.stack([s02 / s, s12 / s, s / 4, d10 / s], -1)),
-    ]
-    for idx, val in cases:
-        q[k == idx] = val[k == idx]
-    q /= np.linalg.norm(q, axis=-1, keepdims=True)
-    q[q[:, 3] < 0] *= -1
-    return q.reshape(r.shape[:-2] + (4,))
 
 
 # --------------------------------------------------------------------------------------------
@@ -123,7 +58,7 @@ def _data_lines(path: str | os.PathLike):
 def _parse(path, number: int, fields: list[str], n: int) -> list[float]:
     """Parses one line of `n` numbers or raises ValueError naming the file and line."""
     if len(fields) != n:
-        raise ValueError(f"{path}:{number}: expected {n} numbers, got {len(fields)}")
+        raise ValueError(f"{path}:{number}: expected {n} numbers, got {len(fields)} ({_LAYOUT[n]})")
     try:
         return [float(v) for v in fields]
     except ValueError:
@@ -236,7 +171,7 @@ def read_tum(path: str | os.PathLike) -> Trajectory:
         keep[repeated] = False
         data = data[keep]
     poses = np.tile(np.eye(4), (len(data), 1, 1))
-    poses[:, :3, :3] = quat_to_rotation(data[:, 4:8])
+    poses[:, :3, :3] = quat_to_matrix(data[:, 4:8])
     poses[:, :3, 3] = data[:, 1:4]
     return Trajectory(poses=poses, stamps=data[:, 0])
 
@@ -263,37 +198,57 @@ def read_trajectory(path: str | os.PathLike, fmt: str | None = None) -> Trajecto
 # Writing.
 
 
-def _num(x: float) -> str:
-    """Shortest text that reads back as the same float64."""
-    return repr(float(x))
+TUM_HEADER = "# timestamp tx ty tz qx qy qz qw\n"
 
 
-def kitti_line(pose: np.ndarray) -> str:
-    """One KITTI line (no newline) for a `(4, 4)` pose."""
-    return " ".join(_num(v) for v in np.asarray(pose, dtype=np.float64)[:3, :4].reshape(-1))
+def _num(x: float, fmt: str | None = None) -> str:
+    """`format(x, fmt)`; None: the shortest text that reads back as the same float64."""
+    return repr(float(x)) if fmt is None else format(float(x), fmt)
 
 
-def tum_line(stamp: float, pose: np.ndarray) -> str:
-    """One TUM line (no newline) for a stamp in seconds and a `(4, 4)` pose."""
+def kitti_line(pose: np.ndarray, fmt: str | None = None) -> str:
+    """One KITTI line (no newline) for a `(4, 4)` pose; `fmt` as in `write_kitti`."""
+    return " ".join(_num(v, fmt) for v in np.asarray(pose, dtype=np.float64)[:3, :4].reshape(-1))
+
+
+def tum_line(stamp: float, pose: np.ndarray, fmt: str | None = None) -> str:
+    """One TUM line (no newline) for a stamp in seconds and a `(4, 4)` pose; `fmt` as in `write_tum`."""
     pose = np.asarray(pose, dtype=np.float64)
-    q = rotation_to_quat(pose[:3, :3])
-    return " ".join(_num(v) for v in (stamp, *pose[:3, 3], *q))
+    q = matrix_to_quat(pose[:3, :3])
+    return " ".join(_num(v, fmt) for v in (stamp, *pose[:3, 3], *q))
 
 
-def write_kitti(path: str | os.PathLike, poses: np.ndarray) -> None:
-    """Writes `(T, 4, 4)` poses as a KITTI pose file."""
+def write_kitti(path: str | os.PathLike, poses: np.ndarray, *, fmt: str | None = None) -> None:
+    """Writes `(T, 4, 4)` poses as a KITTI pose file.
+
+    Args:
+      path: output file.
+      poses: `(T, 4, 4)` camera-to-world poses.
+      fmt: a format spec for every number (`"e"`: `%e` as KITTI's own `poses/XX.txt`); None
+        writes the shortest text that reads back exactly (estimates).
+    """
     with open(path, "w", encoding="utf-8") as f:
-        f.writelines(kitti_line(p) + "\n" for p in np.asarray(poses))
+        f.writelines(kitti_line(p, fmt) + "\n" for p in np.asarray(poses))
 
 
-def write_tum(path: str | os.PathLike, stamps: np.ndarray, poses: np.ndarray) -> None:
-    """Writes `(T,)` stamps (s) and `(T, 4, 4)` poses as a TUM trajectory file."""
+def write_tum(path: str | os.PathLike, stamps: np.ndarray, poses: np.ndarray, *, fmt: str | None = None,
+              header: str = TUM_HEADER) -> None:
+    """Writes `(T,)` stamps (s) and `(T, 4, 4)` poses as a TUM trajectory file.
+
+    Args:
+      path: output file.
+      stamps: `(T,)` seconds.
+      poses: `(T, 4, 4)` camera-to-world poses.
+      fmt: a format spec for every number (`".4f"` as TUM's own `groundtruth.txt`); None writes
+        the shortest text that reads back exactly.
+      header: comment lines written first.
+    """
     stamps, poses = np.asarray(stamps), np.asarray(poses)
     if len(stamps) != len(poses):
         raise ValueError(f"{len(stamps)} stamps for {len(poses)} poses")
     with open(path, "w", encoding="utf-8") as f:
-        f.write("# timestamp tx ty tz qx qy qz qw\n")
-        f.writelines(tum_line(t, p) + "\n" for t, p in zip(stamps, poses))
+        f.write(header)
+        f.writelines(tum_line(t, p, fmt) + "\n" for t, p in zip(stamps, poses))
 
 
 class TrajectoryWriter:
@@ -328,7 +283,7 @@ class TrajectoryWriter:
         self._kitti = open(self.kitti_path, mode, encoding="utf-8")
         self._tum = open(self.tum_path, mode, encoding="utf-8")
         if self._tum.tell() == 0:
-            self._tum.write("# timestamp tx ty tz qx qy qz qw\n")
+            self._tum.write(TUM_HEADER)
             self._tum.flush()
 
     def write(self, pose: np.ndarray, stamp: float | None = None) -> None:
