@@ -5,6 +5,33 @@ No JAX here: evaluation runs outside `jit` on plain arrays. Poses are camera-to-
 not re-exported, so importing this package does not import matplotlib.
 """
 
+from jaxvo.eval.kitti import (
+    KITTI_LENGTHS,
+    KittiSegments,
+    concat_segments,
+    kitti_errors,
+    kitti_scores,
+    kitti_segments,
+    trajectory_distances,
+)
+from jaxvo.eval.report import (
+    align_estimate,
+    evaluate,
+    format_table,
+    summary_line,
+    to_json,
+)
+from jaxvo.eval.snippet import snippet_ate
+from jaxvo.eval.trajectory import (
+    ALIGN_MODES,
+    Similarity,
+    align,
+    apply_similarity,
+    fit_alignment,
+    least_squares_scale,
+    umeyama,
+)
+from jaxvo.eval.tum import RpePairs, ate_rmse, rpe, rpe_pairs
 from jaxvo.poses.files import (
     FORMATS,
     Trajectory,
@@ -15,30 +42,6 @@ from jaxvo.poses.files import (
     read_tum,
     write_kitti,
     write_tum,
-)
-from jaxvo.eval.metrics import (
-    KITTI_LENGTHS,
-    KittiSegments,
-    RpePairs,
-    ate_rmse,
-    concat_segments,
-    kitti_errors,
-    kitti_scores,
-    kitti_segments,
-    rpe,
-    rpe_pairs,
-    snippet_ate,
-    trajectory_distances,
-)
-from jaxvo.eval.report import align_estimate, evaluate, format_table, summary_line, to_json
-from jaxvo.eval.trajectory import (
-    ALIGN_MODES,
-    Similarity,
-    align,
-    apply_similarity,
-    fit_alignment,
-    least_squares_scale,
-    umeyama,
 )
 
 __all__ = [

@@ -216,8 +216,9 @@ def run_pictures(
       dict: `trajectory` (path), `errors` (path or None), `note` (why errors.png was not
       drawn, or None).
     """
-    from jaxvo.eval.metrics import rpe_pairs, trajectory_distances
+    from jaxvo.eval.kitti import trajectory_distances
     from jaxvo.eval.report import RPE_DELTA, align_estimate, evaluate, summary_line
+    from jaxvo.eval.tum import rpe_pairs
 
     if fmt not in ("kitti", "tum"):
         raise ValueError(f"unknown format {fmt!r} (expected 'kitti' or 'tum')")

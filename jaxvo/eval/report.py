@@ -19,8 +19,12 @@ import math
 
 import numpy as np
 
-from jaxvo.eval import metrics
-from jaxvo.eval.trajectory import ALIGN_MODES, align as align_poses, apply_similarity
+from jaxvo.eval.kitti import KITTI_LENGTHS, kitti_errors, trajectory_distances
+from jaxvo.eval.snippet import snippet_ate
+from jaxvo.eval.stats import summary_stats
+from jaxvo.eval.trajectory import ALIGN_MODES, apply_similarity
+from jaxvo.eval.trajectory import align as align_poses
+from jaxvo.eval.tum import ate_rmse, rpe
 from jaxvo.poses.associate import associate
 from jaxvo.poses.files import KITTI, TUM, Trajectory
 
@@ -133,10 +137,10 @@ def _common(gt_pos, est_aligned_pos, gt_poses, est_poses, align, sim) -> dict:
     """ATE and legacy snippet ATE on associated poses, plus the alignment's description."""
     err = np.linalg.norm(est_aligned_pos - gt_pos, axis=1)
     out = {"align": align, "scale": float(sim.scale)}
-    stats = metrics.summary_stats(err, "ate")
-    stats["ate_rmse"] = metrics.ate_rmse(gt_pos, est_aligned_pos)
+    stats = summary_stats(err, "ate")
+    stats["ate_rmse"] = ate_rmse(gt_pos, est_aligned_pos)
     out.update(stats)
-    out.update(metrics.snippet_ate(gt_poses, est_poses))
+    out.update(snippet_ate(gt_poses, est_poses))
     out["ate5_protocol"] = ("LEGACY SfMLearner 5-frame snippet ATE (per-snippet scale, RMSE "
                             "divided by sqrt(5) again); for comparison with that family only")
     return out
@@ -151,18 +155,18 @@ def _evaluate_kitti(gt, est, align, lengths) -> dict:
         )
     if len(gt) < 3:
         raise ValueError(f"a trajectory needs at least 3 poses, got {len(gt)}")
-    standard = lengths is None or tuple(float(L) for L in lengths) == metrics.KITTI_LENGTHS
-    lengths = metrics.KITTI_LENGTHS if lengths is None else tuple(float(L) for L in lengths)
+    standard = lengths is None or tuple(float(L) for L in lengths) == KITTI_LENGTHS
+    lengths = KITTI_LENGTHS if lengths is None else tuple(float(L) for L in lengths)
     if not lengths or min(lengths) <= 0:
         raise ValueError(f"segment lengths must be positive, got {list(lengths)}")
     aligned, sim = align_poses(est, gt, align)
     out = {"format": KITTI, "protocol": _protocol_kitti(lengths, standard)}
-    out.update(metrics.kitti_errors(gt, aligned, lengths))
+    out.update(kitti_errors(gt, aligned, lengths))
     out.update({"lengths": list(lengths), "lengths_standard": standard, "n_poses": len(gt)})
     out.update(_common(gt[:, :3, 3], aligned[:, :3, 3], gt, aligned, align, sim))
     warnings = []
     if out["n_segments"] == 0:
-        path = metrics.trajectory_distances(gt)[-1]
+        path = trajectory_distances(gt)[-1]
         warnings.append(
             f"no segment: the ground-truth path ({path:.1f} m) is not longer than the "
             f"shortest segment length ({min(lengths):g} m), so t_err and r_err are NaN; "
@@ -182,7 +186,7 @@ def _evaluate_tum(gt: Trajectory, est: Trajectory, align) -> dict:
            "protocol": (f"TUM RGB-D: RPE with fixed delta {RPE_DELTA:g} s (evaluate_rpe.py "
                         f"--fixed_delta), ATE over stamps associated within "
                         f"{ATE_MAX_DIFFERENCE} s (evaluate_ate.py)")}
-    out.update(metrics.rpe(gt.stamps, gt.poses, est.stamps, aligned, delta=RPE_DELTA))
+    out.update(rpe(gt.stamps, gt.poses, est.stamps, aligned, delta=RPE_DELTA))
     out.update({"n_matched": int(len(ia)), "n_poses_gt": len(gt.poses),
                 "n_poses_est": len(est.poses)})
     out.update(_common(gt.poses[ia, :3, 3], aligned[ib, :3, 3], gt.poses[ia], aligned[ib],

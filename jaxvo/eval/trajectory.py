@@ -4,7 +4,7 @@ Conventions: a pose is a 4x4 camera-to-world `T_world_cam`; `T_a_b` maps points 
 frame a. The networks predict `T_prev_cur` (points in frame t into frame t-1), so the
 trajectory is the chain `T_w_t = T_w_{t-1} @ T_prev_cur` from `T_w_0 = I`.
 
-Alignment modes (EVALUATION.md section 3). Monocular VO has no metric scale, so each metric is
+Alignment modes (docs/eval.md, "Alignment"). Monocular VO has no metric scale, so each metric is
 computed after one of these, and the report states which and the scale found:
 
 | mode         | similarity applied to the estimate                                       |
@@ -153,7 +153,7 @@ def fit_alignment(est: np.ndarray, gt: np.ndarray, mode: str) -> Similarity:
 
 
 def align(est: np.ndarray, gt: np.ndarray, mode: str) -> tuple[np.ndarray, Similarity]:
-    """Aligns an estimated trajectory to ground truth (EVALUATION.md section 3).
+    """Aligns an estimated trajectory to ground truth (docs/eval.md, "Alignment").
 
     Args:
       est: `(N, 4, 4)` estimated poses, associated one-to-one with `gt`.

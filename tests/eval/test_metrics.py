@@ -7,7 +7,7 @@ import random
 import numpy as np
 import pytest
 
-from jaxvo.eval import metrics
+from jaxvo.eval import kitti, snippet, tum
 from jaxvo.eval.report import evaluate
 from jaxvo.eval.trajectory import apply_similarity, identity_similarity
 from jaxvo.poses.se3 import inverse
@@ -22,7 +22,7 @@ REL = 1e-3  # the devkit computes in float32
 
 def test_kitti00_sptam_matches_devkit_reference(kitti00):
     gt, est = kitti00
-    r = metrics.kitti_errors(gt, est)
+    r = kitti.kitti_errors(gt, est)
     assert r["t_err"] == pytest.approx(1.48697, rel=REL)
     assert r["r_err"] == pytest.approx(0.55773, rel=REL)
     assert r["n_segments"] == 3283
@@ -39,7 +39,7 @@ def test_kitti00_sptam_report_with_align_none_matches_reference(kitti00):
 
 def test_tum_fr2_desk_orb_rpe_matches_evaluate_rpe_reference(fr2desk):
     gt, est = fr2desk
-    r = metrics.rpe(gt.stamps, gt.poses, est.stamps, est.poses, delta=1.0)
+    r = tum.rpe(gt.stamps, gt.poses, est.stamps, est.poses, delta=1.0)
     assert r["rpe_trans_rmse"] == pytest.approx(0.007161, rel=REL)
     assert r["rpe_rot_rmse"] == pytest.approx(0.455005, rel=REL)
     assert r["n_pairs"] == 1998
@@ -88,7 +88,7 @@ def test_kitti_segments_match_literal_devkit_loop():
     gt = synthetic_drive(500, seed=3)
     est = perturb(gt, seed=4)
     lengths = (10.0, 20.0, 40.0, 80.0, 160.0)
-    seg = metrics.kitti_segments(gt, est, lengths)
+    seg = kitti.kitti_segments(gt, est, lengths)
     t_ref, r_ref, len_ref = _devkit_loop(gt, est, lengths)
     assert len(seg.t_err) == len(t_ref) > 0
     np.testing.assert_array_equal(seg.length, len_ref)
@@ -100,7 +100,7 @@ def test_kitti_segment_end_is_strictly_beyond_length():
     # Frames exactly 1 m apart along z: a 3 m segment from 0 ends at frame 4 (dist 4 > 3).
     poses = np.tile(np.eye(4), (10, 1, 1))
     poses[:, 2, 3] = np.arange(10.0)
-    seg = metrics.kitti_segments(poses, poses, lengths=(3.0,), step=5)
+    seg = kitti.kitti_segments(poses, poses, lengths=(3.0,), step=5)
     np.testing.assert_array_equal(seg.first, [0, 5])
     np.testing.assert_array_equal(seg.last, [4, 9])
 
@@ -109,13 +109,13 @@ def test_kitti_pooled_score_is_mean_over_all_segments():
     a, b = synthetic_drive(300, seed=1), synthetic_drive(200, seed=2)
     pa, pb = perturb(a, seed=5), perturb(b, seed=6, sigma_t=0.2)
     lengths = (10.0, 50.0)
-    sa, sb = metrics.kitti_segments(a, pa, lengths), metrics.kitti_segments(b, pb, lengths)
-    pooled = metrics.kitti_scores(metrics.concat_segments([sa, sb]), lengths)
+    sa, sb = kitti.kitti_segments(a, pa, lengths), kitti.kitti_segments(b, pb, lengths)
+    pooled = kitti.kitti_scores(kitti.concat_segments([sa, sb]), lengths)
     all_t = np.concatenate([sa.t_err, sb.t_err])
     assert pooled["t_err"] == pytest.approx(100 * all_t.mean())
     assert pooled["n_segments"] == len(all_t)
-    per_seq_mean = 0.5 * (metrics.kitti_scores(sa, lengths)["t_err"]
-                          + metrics.kitti_scores(sb, lengths)["t_err"])
+    per_seq_mean = 0.5 * (kitti.kitti_scores(sa, lengths)["t_err"]
+                          + kitti.kitti_scores(sb, lengths)["t_err"])
     assert pooled["t_err"] != pytest.approx(per_seq_mean)  # pooling is not a mean of means
 
 
@@ -125,7 +125,7 @@ def test_kitti_pooled_score_is_mean_over_all_segments():
 
 def test_kitti_gt_against_itself_is_zero(kitti00):
     gt, _ = kitti00
-    r = metrics.kitti_errors(gt, gt)
+    r = kitti.kitti_errors(gt, gt)
     assert r["t_err"] < 1e-9 and r["r_err"] < 1e-4  # arccos near 1 amplifies rounding
     assert r["n_segments"] == 3283
 
@@ -185,7 +185,7 @@ def test_kitti_uniform_scale_gives_closed_form_error_under_none_and_zero_under_s
     s = 0.8
     est = gt.copy()
     est[:, :3, 3] *= s
-    seg = metrics.kitti_segments(gt, gt)
+    seg = kitti.kitti_segments(gt, gt)
     t_rel = (inverse(gt[seg.first]) @ gt[seg.last])[:, :3, 3]
     expected = 100.0 * abs(1 - s) * np.mean(np.linalg.norm(t_rel, axis=1) / seg.length)
     r = evaluate(gt, est, fmt="kitti", align="none")
@@ -206,9 +206,9 @@ def test_tum_uniform_scale_gives_closed_form_rpe_under_none_and_zero_under_scale
     est.poses[:, :3, 3] *= s
     r = evaluate(gt, est, fmt="tum", align="none")
     # Each pair's error translation is (1 - s) R^T t_rel; recompute its RMSE directly.
-    ref = metrics.rpe(gt.stamps, gt.poses, gt.stamps, gt.poses)
+    ref = tum.rpe(gt.stamps, gt.poses, gt.stamps, gt.poses)
     assert ref["rpe_trans_rmse"] < 1e-12
-    j = metrics.nearest_index(gt.stamps, gt.stamps + 1.0)
+    j = tum.nearest_index(gt.stamps, gt.stamps + 1.0)
     i = np.arange(len(j))[j != len(j) - 1]
     j = j[i]
     t_rel = (inverse(gt.poses[j]) @ gt.poses[i])[:, :3, 3]
@@ -225,9 +225,9 @@ def test_rpe_caps_pairs_with_seeded_sampling():
     stamps = np.arange(n) * 0.01
     gt = synthetic_drive(n, seed=2, speed=0.01)
     est = perturb(gt, seed=3, sigma_t=0.001)
-    a = metrics.rpe(stamps, gt, stamps, est, max_pairs=50, seed=0)
-    b = metrics.rpe(stamps, gt, stamps, est, max_pairs=50, seed=0)
-    full = metrics.rpe(stamps, gt, stamps, est, max_pairs=0)
+    a = tum.rpe(stamps, gt, stamps, est, max_pairs=50, seed=0)
+    b = tum.rpe(stamps, gt, stamps, est, max_pairs=50, seed=0)
+    full = tum.rpe(stamps, gt, stamps, est, max_pairs=0)
     assert a["n_pairs"] == 50 and a == b
     assert full["n_pairs"] == n - 101  # pairs (i, i + 100), dropping those ending at n - 1
     # The 50 are evaluate_rpe.py's random.sample of the 199 pairs (i, i + 100), by hand.
@@ -243,8 +243,8 @@ def test_rpe_drops_pairs_without_ground_truth_nearby():
     gt = synthetic_drive(200, seed=1, speed=0.05)
     gt_stamps = stamps + 0.013  # off the estimate's stamps, so no distance ties the 0.1 s bound
     keep = (gt_stamps < 3.0) | (gt_stamps > 6.0)  # a 3 s gap in ground truth: kept <= 2.963, >= 6.013
-    r = metrics.rpe(gt_stamps[keep], gt[keep], stamps, gt)
-    all_pairs = metrics.rpe(gt_stamps, gt, stamps, gt)
+    r = tum.rpe(gt_stamps[keep], gt[keep], stamps, gt)
+    all_pairs = tum.rpe(gt_stamps, gt, stamps, gt)
     # Pairs (i, i + 20) for i = 0..178 (1 s at 20 Hz; the pair ending at the last stamp dropped).
     # Ground truth within 2 x 0.05 s covers estimate frames t <= 3.05 (i <= 61) and t >= 5.95
     # (i >= 119): pairs with both ends covered are i = 0..41 and i = 119..178.
@@ -279,7 +279,7 @@ def test_snippet_ate_matches_sfmlearner_compute_ate():
     est[:, :3, 3] *= 0.37
     est = random_rigid(np.random.default_rng(8)) @ est
     ref = _sfmlearner_snippets(gt, est)
-    r = metrics.snippet_ate(gt, est)
+    r = snippet.snippet_ate(gt, est)
     assert r["n_snippets"] == len(ref) == 36
     assert r["ate5_legacy_mean"] == pytest.approx(ref.mean(), rel=1e-9)
     assert r["ate5_legacy_std"] == pytest.approx(ref.std(), rel=1e-9)
@@ -290,11 +290,11 @@ def test_snippet_ate_is_scale_free_and_legacy_divides_rmse_by_sqrt5():
     gt = synthetic_drive(60, seed=4)
     est = gt.copy()
     est[:, :3, 3] *= 3.0
-    r = metrics.snippet_ate(gt, est)
+    r = snippet.snippet_ate(gt, est)
     assert r["n_snippets"] == 56
     assert r["ate5_legacy_mean"] < 1e-12
     noisy = perturb(gt, seed=5, sigma_t=0.1)
-    r = metrics.snippet_ate(gt, noisy)
+    r = snippet.snippet_ate(gt, noisy)
     assert r["ate5_legacy_mean"] * np.sqrt(5) == pytest.approx(r["ate5_rmse_mean"])
     assert r["ate5_legacy_mean"] > 0
 
@@ -326,12 +326,12 @@ def test_kitti_mismatched_lengths_raise():
     with pytest.raises(ValueError, match="50 poses but the estimate has 49"):
         evaluate(gt, gt[:-1], fmt="kitti", align="none")
     with pytest.raises(ValueError, match="equal length"):
-        metrics.kitti_errors(gt, gt[:-1])
+        kitti.kitti_errors(gt, gt[:-1])
 
 
 def test_single_pose_trajectory_raises():
     with pytest.raises(ValueError, match="at least"):
-        metrics.kitti_errors(np.eye(4)[None], np.eye(4)[None])
+        kitti.kitti_errors(np.eye(4)[None], np.eye(4)[None])
 
 
 def test_tum_without_overlapping_stamps_raises():

@@ -13,9 +13,14 @@ import numpy as np
 import pytest
 
 from jaxvo.eval import Trajectory, evaluate, rpe, rpe_pairs
+from jaxvo.eval.plots import (
+    ERRORS_PNG,
+    ERRORS_SIZE_PX,
+    TRAJECTORY_PNG,
+    TRAJECTORY_SIZE_PX,
+    run_pictures,
+)
 from jaxvo.poses import files
-from jaxvo.eval.plots import (ERRORS_PNG, ERRORS_SIZE_PX, TRAJECTORY_PNG, TRAJECTORY_SIZE_PX,
-                              run_pictures)
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from jaxvo.eval import trajectory as tr
-from jaxvo.eval.metrics import ate_rmse
+from jaxvo.eval.tum import ate_rmse
 from jaxvo.poses import se3
 
 from .helpers import perturb, random_rigid, random_rotation, synthetic_drive
