@@ -49,8 +49,6 @@ import dataclasses
 import json
 import math
 import os
-import platform
-import resource
 import statistics
 import subprocess
 import sys
@@ -63,36 +61,17 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-import jaxvo
 from jaxvo import config
 from jaxvo.meta import initial_state, meta_value_and_grad, naive_value_and_grad, task_loss
 from jaxvo.meta.online import feature_beta
 from jaxvo.nets import model
+from jaxvo.runtime import hwm_mb, machine, peak_rss_mb, rss_mb
 
 STEPS = ("forward", "train", "meta_first_order", "meta_exact")
 BWD_TARGET = 0.30  # fraction of the FMA peak the backward pass should reach (issue 6)
 
 
 # --- machine, output ---------------------------------------------------------------------------
-
-def machine() -> dict:
-    """The machine, load and versions, for every JSON line."""
-    cpu = platform.processor() or platform.machine()
-    try:
-        cpu = next(l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
-    dev = jax.devices()[0]
-    import jaxlib
-
-    return {
-        "machine": cpu, "cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count(),
-        "loadavg": [round(x, 2) for x in os.getloadavg()], "platform": dev.platform, "device": str(dev.device_kind),
-        "devices": jax.device_count(), "jax": jax.__version__, "jaxlib": jaxlib.__version__, "jaxvo": jaxvo.__version__,
-        "numpy": np.__version__, "python": platform.python_version(),
-        "xla_flags": os.environ.get("XLA_FLAGS", ""),
-    }
-
 
 def emit(row: dict, out: str | None) -> None:
     """Prints `row` as one JSON line and appends it to `out`."""
@@ -104,21 +83,6 @@ def emit(row: dict, out: str | None) -> None:
 
 
 # --- memory ------------------------------------------------------------------------------------
-
-def _status_kb(field: str) -> float | None:
-    """A `kB` field of /proc/self/status (VmRSS, VmHWM), None off Linux."""
-    try:
-        with open("/proc/self/status") as f:
-            return next(float(l.split()[1]) for l in f if l.startswith(field + ":"))
-    except (OSError, StopIteration):
-        return None
-
-
-def rss_mb() -> float:
-    """Current resident set (MiB); the running peak where /proc is missing."""
-    kb = _status_kb("VmRSS")
-    return (kb if kb is not None else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss) / 1024.0
-
 
 def trim() -> None:
     """Returns freed heap to the OS (glibc), so a later peak counts pages the step really touches."""
@@ -149,7 +113,7 @@ class PeakRSS:
 
     def __exit__(self, *exc):
         if self.exact:
-            self.peak = _status_kb("VmHWM") / 1024.0
+            self.peak = hwm_mb()
         else:
             self._stop.set()
             self._thread.join()
@@ -295,7 +259,7 @@ def measure(name: str, fn, inputs: tuple, runs: int) -> tuple[dict, object]:
         "xla_out_mb": round(mem.output_size_in_bytes / 2**20, 2),
         "rss_before_mb": round(run_mem.base, 1), "rss_peak_mb": round(run_mem.peak, 1), "rss_delta_mb": round(run_mem.delta, 1),
         "compile_rss_peak_mb": round(compile_mem.peak, 1), "compile_rss_delta_mb": round(compile_mem.delta, 1),
-        "rss_exact": run_mem.exact, "loadavg_1m_after_runs": round(os.getloadavg()[0], 2), "process_max_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+        "rss_exact": run_mem.exact, "loadavg_1m_after_runs": round(os.getloadavg()[0], 2), "process_max_rss_mb": round(peak_rss_mb(), 1),
     }
     if dev_before is not None:
         row.update(device_in_use_mb=round(dev_before, 1), device_peak_mb=round(_device_mb("peak_bytes_in_use"), 1))

@@ -44,7 +44,6 @@ import argparse
 import dataclasses
 import json
 import os
-import platform
 import resource
 import statistics
 import sys
@@ -274,13 +273,14 @@ def bench(args) -> None:
     import torch
 
     import jaxvo
+    from jaxvo.runtime import cpu_model
 
     cfg, jx, tc = _build(args)
     m = cfg.model
     frameworks = args.frameworks.split(",")
     common = {
         "bench": "torch_reference", "config": cfg.name, "batch": args.batch, "height": m.height, "width": m.width,
-        "window": m.window, "machine": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
+        "window": m.window, "machine": cpu_model(), "cpus": os.cpu_count(),
         "torch": torch.__version__, "jax": jax.__version__, "jaxvo": jaxvo.__version__,
         "threads": torch.get_num_threads(), "jax_threads": args.jax_threads or "default",
         "memory_format": args.memory_format,

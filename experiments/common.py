@@ -20,7 +20,7 @@ from pathlib import Path
 import zoo
 
 from jaxvo.run import compare
-from jaxvo.cli import enable_compilation_cache
+from jaxvo.runtime import enable_compilation_cache
 
 enable_compilation_cache()  # reruns and scripts sharing a network skip recompiling
 

@@ -85,7 +85,7 @@ def export_model(name: str, seed: int, dest, base: str = "mini") -> Path:
 
 
 def main() -> None:
-    from jaxvo.cli import enable_compilation_cache
+    from jaxvo.runtime import enable_compilation_cache
 
     enable_compilation_cache()
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import os
 import sys
+
+from jaxvo.runtime import UserError, enable_compilation_cache
 
 # name -> (module, one-line help). Order is the order shown in `jaxvo --help`.
 _COMMANDS = {
@@ -26,24 +27,6 @@ _COMMANDS = {
 
 # Commands that compile XLA programs; they use the persistent compilation cache.
 _COMPILING = ("demo", "pretrain", "adapt")
-
-
-def enable_compilation_cache() -> str | None:
-    """Points JAX's persistent compilation cache at `$JAXVO_XLA_CACHE` (default
-    `~/.cache/jaxvo/xla`; `off` disables it), so a second run of the same step starts in seconds
-    instead of recompiling. Returns the directory, or None when disabled."""
-    path = os.environ.get("JAXVO_XLA_CACHE", os.path.join(os.path.expanduser("~"), ".cache", "jaxvo", "xla"))
-    if path.strip().lower() in ("", "0", "off", "none", "false"):
-        return None
-    import jax
-
-    jax.config.update("jax_compilation_cache_dir", path)
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
-    return path
-
-
-class UserError(Exception):
-    """Bad input from the user: printed as one clear line, exit code 2."""
 
 
 def build_parser(argv: list[str]) -> argparse.ArgumentParser:

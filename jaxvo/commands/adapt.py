@@ -78,11 +78,11 @@ def register(subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     """Runs `jaxvo adapt`; returns the exit code."""
     from jaxvo import model_io
-    from jaxvo.cli import UserError
     from jaxvo.config import override
     from jaxvo.data import open_sequence
     from jaxvo.eval import to_json
     from jaxvo.run.adapt import adapt_sequence
+    from jaxvo.runtime import UserError
 
     for item in args.set:
         if not item.split("=", 1)[0].strip().startswith(("adapt.", "meta.")):

@@ -35,8 +35,8 @@ def run(args: argparse.Namespace) -> int:
     import json
 
     from jaxvo import model_io
-    from jaxvo.cli import enable_compilation_cache
     from jaxvo.predict import list_images, write_depth_maps
+    from jaxvo.runtime import enable_compilation_cache
 
     files = list_images(args.image)  # before loading the model: a bad path fails fast
     enable_compilation_cache()

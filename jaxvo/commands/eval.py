@@ -72,7 +72,7 @@ def register(subparsers) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Runs `jaxvo eval`; returns the exit code."""
-    from jaxvo.cli import UserError
+    from jaxvo.runtime import UserError
     from jaxvo.eval import detect_format, evaluate, format_table, read_trajectory, to_json
     from jaxvo.eval.report import align_estimate, summary_line
 
@@ -119,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _run_depth(args: argparse.Namespace) -> int:
     """`jaxvo eval --depth-gt DIR --depth-est DIR`; returns the exit code."""
-    from jaxvo.cli import UserError
+    from jaxvo.runtime import UserError
     from jaxvo.eval import to_json
     from jaxvo.eval.depth import evaluate_depth_dirs, format_depth_table
 

@@ -49,8 +49,8 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from jaxvo.cli import UserError
     from jaxvo.data import synth
+    from jaxvo.runtime import UserError
 
     if args.list_presets:
         for p in synth.PRESETS.values():

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import resource
 import time
 from pathlib import Path
 from typing import Callable
@@ -23,11 +22,7 @@ import numpy as np
 
 from jaxvo.config import Config, adapt_stride
 from jaxvo.meta.online import check_mode, feature_beta, init_online_state, make_step
-
-
-def _peak_rss_mb() -> float:
-    """Peak resident memory of this process (MiB)."""
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+from jaxvo.runtime import peak_rss_mb
 
 
 def _update_sizes(update: list[float], inner: list[float], online: str) -> dict:
@@ -193,7 +188,7 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
         "optimizer": cfg.adapt.optimizer if online != "none" else None, "beta": feature_beta(cfg),
         "align": cfg.meta.align, "lstm_state": cfg.meta.lstm_state, "weight_decay": cfg.adapt.weight_decay,
         "inner_lr": cfg.meta.inner_lr if online == "meta" else None, "resumed_at": host.resumed_at,
-        "peak_rss_mb": _peak_rss_mb(), "device": jax.devices()[0].platform, **(info or {}),
+        "peak_rss_mb": peak_rss_mb(), "device": jax.devices()[0].platform, **(info or {}),
     }
     if online != "none":
         metrics.update(_update_sizes(host.update_norms, host.inner_norms, online))

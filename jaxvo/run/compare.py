@@ -16,14 +16,14 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
-import platform
 import sys
 import time
 from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
+
+from jaxvo.runtime import machine
 
 
 @dataclasses.dataclass(frozen=True)
@@ -254,29 +254,6 @@ def markdown(summary: Sequence[dict]) -> str:
     return "\n".join(lines)
 
 
-def environment() -> dict:
-    """Machine and versions for the record."""
-    import jax
-
-    import jaxvo
-
-    return {"machine": platform.machine(), "processor": _cpu_model(), "cpus": os.cpu_count(),
-            "python": platform.python_version(),
-            "platform": platform.platform(), "device": str(jax.devices()[0].device_kind),
-            "jax": jax.__version__, "jaxvo": jaxvo.__version__, "numpy": np.__version__}
-
-
-def _cpu_model() -> str:
-    """The CPU's model name (Linux /proc/cpuinfo), else `platform.processor()`."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
 def write_tables(out_dir, name: str, title: str, summary: Sequence[dict], records: Sequence[dict], *,
                  configs: dict, seeds: Sequence[int], notes: str = "", wall_s: float | None = None,
                  command: str | None = None) -> tuple[Path, Path]:
@@ -287,7 +264,7 @@ def write_tables(out_dir, name: str, title: str, summary: Sequence[dict], record
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    env = environment()
+    env = machine()
     if command is None:
         script = _script(sys.argv[0])
         command = " ".join(([] if script == "jaxvo" else ["python"]) + [script, *sys.argv[1:]])
@@ -302,7 +279,7 @@ def write_tables(out_dir, name: str, title: str, summary: Sequence[dict], record
           f"Mean ± standard deviation over seeds {', '.join(map(str, seeds))} (pretraining seeds)"
           f"; alignment: {', '.join(aligns)}; protocol: {'; '.join(protocols)}.",
           "fps: frames per second of adaptation (forward, loss, backward, update), compile excluded, "
-          f"mean over targets. Machine: {env['processor']} ({env['cpus']} cores), {env['device']}, jax {env['jax']}."
+          f"mean over targets. Machine: {env['machine']} ({env['cores']} cores), {env['device']}, jax {env['jax']}."
           + (f" Wall time {wall_s / 60:.1f} min." if wall_s else ""),
           "", f"Command: `{command}`"]
     if any(r.get("online") == CLASSICAL for r in records):
