@@ -119,10 +119,11 @@ def init_online_state(params, source_stats: dict, cfg: Config, *, online: str) -
         the OnlineState.
     """
     check_mode(cfg, online)
-    opt_state = () if online == "none" else make_optimizer(cfg).init(_flat(params))
+    rule = RULES[online]
+    opt_state = make_optimizer(cfg).init(_flat(params)) if rule.learns else ()
     m = cfg.model
     prev = {}
-    if online == "meta":
+    if rule.two_windows:
         prev = {"images": jnp.zeros((1, m.window, m.height, m.width, 3), jnp.float32),
                 "K": jnp.zeros((1, 3, 3), jnp.float32)}
     state = OnlineState(params, opt_state, initial_state(source_stats, cfg, 1), prev,
@@ -203,7 +204,7 @@ def _check_window(window: dict, cfg: Config) -> None:
     chex.assert_shape(window["K"], (1, 3, 3))
 
 
-def _frozen_step(state: OnlineState, window: dict, *, task_kw) -> tuple[OnlineState, dict]:
+def _frozen_step(state: OnlineState, window: dict, *, task_kw, **_) -> tuple[OnlineState, dict]:
     """`none`: a forward at the frozen theta."""
     _check_window(window, task_kw["cfg"])
     loss, aux = task_loss(state.params, state.stream, window, **task_kw)
@@ -211,7 +212,7 @@ def _frozen_step(state: OnlineState, window: dict, *, task_kw) -> tuple[OnlineSt
     return state._replace(stream=stream, step=state.step + 1), _outputs(aux["pose"], loss, aux)
 
 
-def _naive_step(state: OnlineState, window: dict, *, task_kw, opt) -> tuple[OnlineState, dict]:
+def _naive_step(state: OnlineState, window: dict, *, task_kw, opt, **_) -> tuple[OnlineState, dict]:
     """`naive` (Eq. 2): loss, gradient and poses from one forward on W_t at theta_t; then Adam."""
     _check_window(window, task_kw["cfg"])
     (loss, aux), grads = naive_value_and_grad(state.params, state.stream, window, **task_kw)
@@ -241,6 +242,33 @@ def _meta_step(state: OnlineState, window: dict, *, task_kw, opt, alpha, first_o
     return new, {**out, "align_drift": drift, "depth": depth}
 
 
+class Rule(NamedTuple):
+    """One online-adaptation rule: an entry of `RULES`, the only place a rule is defined.
+
+    Attributes:
+        step: the pure step `(state, window, *, task_kw, opt, alpha, first_order) -> (state,
+            outputs)` (`outputs` as `make_step` returns; unused keywords go to `**_`).
+        learns: it updates theta, so it has an optimiser state and reports update sizes.
+        two_windows: it learns from `(D_i, D_{i+1})` = (previous, current window) as Eq. 3: it
+            keeps the previous window in `OnlineState.prev`, has an inner step (`meta.inner_lr`,
+            exact or first-order), and its first window applies no update.
+    """
+
+    step: Callable
+    learns: bool
+    two_windows: bool
+
+
+# name -> rule. A new rule is one entry here (its name also goes into the JAX-free
+# `jaxvo.modes.ONLINE_MODES` for the CLI) and a test in tests/adapt/ (docs/adapt.md, "A new rule").
+RULES: dict[str, Rule] = {
+    "none": Rule(_frozen_step, learns=False, two_windows=False),
+    "naive": Rule(_naive_step, learns=True, two_windows=False),
+    "meta": Rule(_meta_step, learns=True, two_windows=True),
+}
+assert tuple(RULES) == MODES, "jaxvo.modes.ONLINE_MODES must name the rules of RULES, in order"
+
+
 def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) -> Callable:
     """The jitted online step of one mode: `step(state, window) -> (state, outputs)`.
 
@@ -258,18 +286,15 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
         object); reuse it across sequences of the same config to compile once.
     """
     check_mode(cfg, online)
+    rule = RULES[online]
     task_kw = dict(graphdef=graphdef, cfg=cfg, beta=feature_beta(cfg), carry_index=adapt_stride(cfg) - 1)
-    if online == "none":
-        body = functools.partial(_frozen_step, task_kw=task_kw)
-    elif online == "naive":
-        body = functools.partial(_naive_step, task_kw=task_kw, opt=make_optimizer(cfg))
-    else:
-        body = functools.partial(_meta_step, task_kw=task_kw, opt=make_optimizer(cfg),
-                                 alpha=cfg.meta.inner_lr, first_order=bool(first_order))
+    body = functools.partial(rule.step, task_kw=task_kw, opt=make_optimizer(cfg) if rule.learns else None,
+                             alpha=cfg.meta.inner_lr, first_order=bool(first_order) and rule.two_windows)
     functools.update_wrapper(body, body.func)
     # chex counts traces per (definition stack, source, name): a unique name makes the count
     # per step object, so several steps (modes, configs) may live in one process. A counter, not
     # a random id: the name reaches the compiled module's name, which the persistent compilation
     # cache keys on, so the same run in a new process must produce the same names.
-    body.__name__ = f"{body.func.__name__}[{online}{'/first-order' if first_order else ''}/{next(_STEP_IDS)}]"
+    fo = "/first-order" if first_order and rule.two_windows else ""
+    body.__name__ = f"{body.func.__name__}[{online}{fo}/{next(_STEP_IDS)}]"
     return jax.jit(chex.assert_max_traces(body, n=1), donate_argnums=0)

@@ -21,17 +21,18 @@ import jax
 import numpy as np
 
 from jaxvo.config import Config, adapt_stride
-from jaxvo.meta.online import check_mode, feature_beta, init_online_state, make_step
+from jaxvo.meta.online import RULES, check_mode, feature_beta, init_online_state, make_step
 from jaxvo.runtime import peak_rss_mb
 
 
 def _update_sizes(update: list[float], inner: list[float], online: str) -> dict:
     """Per-step `|theta_{t+1} - theta_t|`, and for meta `|theta' - theta_t|` and their ratio
     (the first meta window applies no update and is left out)."""
-    first = 1 if online == "meta" else 0
+    two = RULES[online].two_windows
+    first = 1 if two else 0
     up = np.asarray(update[first:], np.float64)
     out = {"update_norm": up.tolist(), "update_norm_median": float(np.median(up)) if up.size else None}
-    if online == "meta":
+    if two:
         inn = np.asarray(inner[first:], np.float64)
         ratio = inn / np.maximum(up, 1e-30)
         out.update(inner_norm=inn.tolist(), inner_over_update=ratio.tolist(),
@@ -99,7 +100,8 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     run = {"sequence": seq.name, "frames": seq.num_frames, "online": online,
-           "meta_grad": ("first-order" if first_order else "exact") if online == "meta" else None, **(info or {})}
+           "meta_grad": ("first-order" if first_order else "exact") if RULES[online].two_windows else None,
+           **(info or {})}
     ckpts = Checkpoints(out_dir, record(cfg, run), every=checkpoint_every, resume=resume)
     state = init_online_state(params, source_stats, cfg, online=online)
     restored, host = ckpts.latest(state) if resume else (None, None)
@@ -185,12 +187,12 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
         "step_ms": 1e3 * float(steady), "nonfinite_skips": int(state.skips), "nonfinite_poses": host.bad_poses,
         "loss_mean": float(np.mean(finite_losses)) if finite_losses else float("nan"),
         "config": cfg.name, "size": list(size), "window": n, "stride": stride, "lr": cfg.adapt.lr,
-        "optimizer": cfg.adapt.optimizer if online != "none" else None, "beta": feature_beta(cfg),
+        "optimizer": cfg.adapt.optimizer if RULES[online].learns else None, "beta": feature_beta(cfg),
         "align": cfg.meta.align, "lstm_state": cfg.meta.lstm_state, "weight_decay": cfg.adapt.weight_decay,
-        "inner_lr": cfg.meta.inner_lr if online == "meta" else None, "resumed_at": host.resumed_at,
+        "inner_lr": cfg.meta.inner_lr if RULES[online].two_windows else None, "resumed_at": host.resumed_at,
         "peak_rss_mb": peak_rss_mb(), "device": jax.devices()[0].platform, **(info or {}),
     }
-    if online != "none":
+    if RULES[online].learns:
         metrics.update(_update_sizes(host.update_norms, host.inner_norms, online))
     if cfg.meta.align == "window":
         metrics.update(align_drift=host.drifts, align_drift_median=float(np.median(host.drifts)))

@@ -90,9 +90,9 @@ class _Steps:
         self._steps = {}
 
     def get(self, graphdef, cfg, online: str, first_order: bool):
-        from jaxvo.meta.online import make_step
+        from jaxvo.meta.online import RULES, make_step
 
-        key = (graphdef, cfg, online, bool(first_order) if online == "meta" else False)
+        key = (graphdef, cfg, online, bool(first_order) and RULES[online].two_windows)
         if key not in self._steps:
             self._steps[key] = make_step(graphdef, cfg, online=online, first_order=key[3])
         return self._steps[key]

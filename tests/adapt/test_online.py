@@ -327,3 +327,25 @@ def test_cli_json(world, tmp_path, capsys):
     assert main(argv + ["--set", "model.window=5"]) == 2
     err = capsys.readouterr().err
     assert "--meta-grad applies to --online meta" in err and "only adapt.* and meta.*" in err
+
+
+def test_a_fourth_rule_is_one_table_entry(adapt, world, tmp_path, monkeypatch):
+    """docs/adapt.md, "A new rule": a rule registered in `RULES` (and named in the mode list)
+    runs through `make_step`, `init_online_state` and the host loop with nothing else changed.
+    The rule here computes the Eq. 2 gradient but never applies it, so theta stays theta_0 and
+    its poses and losses are the frozen rule's."""
+    from jaxvo.meta import online as online_lib
+
+    def dry_step(state, window, *, task_kw, opt, **_):
+        new, out = online_lib._naive_step(state, window, task_kw=task_kw, opt=opt)
+        return new._replace(params=state.params, opt_state=state.opt_state), out
+
+    monkeypatch.setitem(online_lib.RULES, "dry", online_lib.Rule(dry_step, learns=True, two_windows=False))
+    monkeypatch.setattr(online_lib, "MODES", (*online_lib.MODES, "dry"))
+    m = adapt_sequence(world.seq, CFG, world.graphdef, world.params, world.stats, online="dry", out_dir=tmp_path,
+                       progress=False)
+    frozen, frozen_poses, _ = adapt("none")
+    np.testing.assert_allclose(read_kitti(tmp_path / "poses_kitti.txt"), frozen_poses, atol=1e-5)
+    np.testing.assert_allclose(m["loss_mean"], frozen["loss_mean"], rtol=1e-5)
+    assert m["online"] == "dry" and m["optimizer"] == CFG.adapt.optimizer and m["meta_grad"] is None
+    assert all(u > 0 for u in m["update_norm"])  # the update is computed (and reported), not applied
