@@ -62,7 +62,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxvo import config
-from jaxvo.meta import initial_state, meta_value_and_grad, naive_value_and_grad, task_loss
+from jaxvo.meta import Task, initial_state, meta_value_and_grad, naive_value_and_grad, task_loss
 from jaxvo.meta.online import feature_beta
 from jaxvo.nets import model
 from jaxvo.runtime import hwm_mb, machine, peak_rss_mb, rss_mb
@@ -215,11 +215,11 @@ def window_pair(cfg, batch: int, cache: str | None) -> tuple[dict, dict, str]:
 
 def step_functions(cfg, graphdef) -> dict:
     """The four measured steps, each `f(params, state, d_i, d_next)`."""
-    kw = dict(graphdef=graphdef, cfg=cfg, beta=feature_beta(cfg), carry_index=0)
-    meta = lambda fo: lambda p, s, d, dn: meta_value_and_grad(p, s, d, dn, alpha=cfg.meta.inner_lr, first_order=fo, **kw)[1]
+    task = Task(graphdef, cfg, beta=feature_beta(cfg), carry_index=0)
+    meta = lambda fo: lambda p, s, d, dn: meta_value_and_grad(p, s, d, dn, task, alpha=cfg.meta.inner_lr, first_order=fo)[1]
     return {
-        "forward": lambda p, s, d, dn: task_loss(p, s, d, **kw)[0],
-        "train": lambda p, s, d, dn: naive_value_and_grad(p, s, d, **kw)[1],
+        "forward": lambda p, s, d, dn: task_loss(p, s, d, task)[0],
+        "train": lambda p, s, d, dn: naive_value_and_grad(p, s, d, task)[1],
         "meta_first_order": meta(True),
         "meta_exact": meta(False),
     }

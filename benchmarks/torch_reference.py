@@ -148,7 +148,7 @@ def _build(args):
     import torch
 
     from jaxvo import config
-    from jaxvo.meta import initial_state, meta_value_and_grad, naive_value_and_grad, task_loss
+    from jaxvo.meta import Task, initial_state, meta_value_and_grad, naive_value_and_grad, task_loss
     from jaxvo.nets import model
     from torch_ref.meta import make_steps
     from torch_ref.task import VONet
@@ -172,15 +172,15 @@ def _build(args):
 
     k1, k2 = jax.random.split(jax.random.PRNGKey(1))
     d_i, d_next = window(k1), window(k2)
-    kw = dict(graphdef=graphdef, cfg=cfg, beta=cfg.meta.beta, carry_index=0)
+    task = Task(graphdef, cfg, beta=cfg.meta.beta, carry_index=0)
     alpha = cfg.meta.inner_lr
     jax_steps = {
-        "forward": lambda: jax.jit(lambda p, s, d, _: task_loss(p, s, d, **kw)[0]),
-        "train": lambda: jax.jit(lambda p, s, d, _: naive_value_and_grad(p, s, d, **kw)[1]),
+        "forward": lambda: jax.jit(lambda p, s, d, _: task_loss(p, s, d, task)[0]),
+        "train": lambda: jax.jit(lambda p, s, d, _: naive_value_and_grad(p, s, d, task)[1]),
         "meta_first_order": lambda: jax.jit(lambda p, s, d, dn: meta_value_and_grad(
-            p, s, d, dn, alpha=alpha, first_order=True, **kw)[1]),
+            p, s, d, dn, task, alpha=alpha, first_order=True)[1]),
         "meta_exact": lambda: jax.jit(lambda p, s, d, dn: meta_value_and_grad(
-            p, s, d, dn, alpha=alpha, first_order=False, **kw)[1]),
+            p, s, d, dn, task, alpha=alpha, first_order=False)[1]),
     }
 
     fmt = torch.channels_last if args.memory_format == "channels_last" else torch.contiguous_format
@@ -193,7 +193,7 @@ def _build(args):
                          f"only jax {sorted(set(got) - set(expected))}, shapes "
                          f"{[k for k in expected if k in got and expected[k] != got[k]]}")
     jax_side = dict(params=params, state=state, d_i=d_i, d_next=d_next, steps=jax_steps,
-                    num_params=model.num_params(params), kw=kw)
+                    num_params=model.num_params(params), task=task)
     torch_side = dict(net=net, params=tparams, state=_to_torch_state(state, torch, fmt),
                       d_i=_to_torch_window(d_i, torch), d_next=_to_torch_window(d_next, torch),
                       steps={a: make_steps(net, alpha, a) for a in args.autodiff.split(",")},

@@ -17,22 +17,28 @@ import functools
 import jax
 import jax.numpy as jnp
 
-from jaxvo.meta.task import StreamState, task_loss
+from jaxvo.meta.task import StreamState, Task, task_loss
 
 
-def naive_loss(params, state: StreamState, d_i: dict, **task_kw):
+def naive_loss(params, state: StreamState, d_i: dict, task: Task):
     """`L(theta, D_i)` (Eq. 2): the plain self-supervised loss of the current window."""
-    return task_loss(params, state, d_i, **task_kw)
+    return task_loss(params, state, d_i, task)
 
 
-def _inner_update(params, state, d_i, alpha, task_kw):
-    """`theta' = theta - alpha grad L(theta, D_i)`, with the inner loss and its aux."""
-    (inner_loss, inner_aux), g = jax.value_and_grad(task_loss, has_aux=True)(params, state, d_i, **dict(task_kw))
+def _inner_update(params, state, d_i, alpha, task: Task, stop: bool = False):
+    """`theta' = theta - alpha grad L(theta, D_i)`, with the inner loss and its aux.
+
+    With `stop` the inner gradient and the state handed on are constants (first-order MAML).
+    """
+    (inner_loss, inner_aux), g = jax.value_and_grad(task_loss, has_aux=True)(params, state, d_i, task)
+    if stop:
+        g = jax.lax.stop_gradient(g)
+        inner_aux = {**inner_aux, "state": jax.lax.stop_gradient(inner_aux["state"])}
     return jax.tree.map(lambda p, gi: p - alpha * gi, params, g), (inner_loss, inner_aux)
 
 
 @functools.partial(jax.custom_vjp, nondiff_argnums=(4,))
-def _inner_update_hvp(params, state, d_i, alpha, task_kw):
+def _inner_update_hvp(params, state, d_i, alpha, task: Task):
     """`_inner_update` whose derivative uses reverse-over-forward Hessian-vector products.
 
     Mathematically the same derivative as differentiating `_inner_update` directly
@@ -41,17 +47,17 @@ def _inner_update_hvp(params, state, d_i, alpha, task_kw):
     tests/meta/test_objective.py). Cotangents flow to `params` only: stream state, data and
     alpha are treated as constants of the meta-gradient.
     """
-    return _inner_update(params, state, d_i, alpha, task_kw)
+    return _inner_update(params, state, d_i, alpha, task)
 
 
-def _inner_update_fwd(params, state, d_i, alpha, task_kw):
-    return _inner_update(params, state, d_i, alpha, task_kw), (params, state, d_i, alpha)
+def _inner_update_fwd(params, state, d_i, alpha, task):
+    return _inner_update(params, state, d_i, alpha, task), (params, state, d_i, alpha)
 
 
-def _inner_update_bwd(task_kw, res, cts):
+def _inner_update_bwd(task, res, cts):
     params, state, d_i, alpha = res
     ct_adapted, ct_inner = cts
-    loss_fn = lambda p: task_loss(p, state, d_i, **dict(task_kw))
+    loss_fn = lambda p: task_loss(p, state, d_i, task)
 
     def slope_and_outputs(p):
         """`(<grad L(p), u>, (L(p), aux(p)))`: the loss's slope along `u` (forward mode), and its outputs."""
@@ -71,8 +77,20 @@ def _inner_update_bwd(task_kw, res, cts):
 _inner_update_hvp.defvjp(_inner_update_fwd, _inner_update_bwd)
 
 
-def meta_loss(params, state: StreamState, d_i: dict, d_next: dict, *, alpha, first_order: bool = False,
-              **task_kw):
+def inner_update(params, state, d_i, task: Task, *, alpha, first_order: bool = False):
+    """`theta' = theta - alpha grad L(theta, D_i)` -> `(theta', (inner_loss, inner_aux))`.
+
+    Both readings are the one `_inner_update`: the exact one differentiates through the inner
+    gradient and the state handed on (by Hessian-vector products, `_inner_update_hvp`: the
+    reason is there); the first-order one treats both as constants.
+    """
+    if first_order:
+        return _inner_update(params, state, d_i, alpha, task, stop=True)
+    return _inner_update_hvp(params, state, d_i, jnp.asarray(alpha), task)
+
+
+def meta_loss(params, state: StreamState, d_i: dict, d_next: dict, task: Task, *, alpha,
+              first_order: bool = False):
     """`L(theta - alpha grad L(theta, D_i), D_{i+1})` (Eq. 3).
 
     Args:
@@ -80,34 +98,25 @@ def meta_loss(params, state: StreamState, d_i: dict, d_next: dict, *, alpha, fir
         state: stream state before `D_i`.
         d_i: window `D_i` (`images` `(B, N, H, W, 3)`, `K` `(B, 3, 3)`).
         d_next: window `D_{i+1}`, the same shapes.
+        task: the network and static settings of `task_loss`.
         alpha: inner learning rate (paper: 1e-4).
         first_order: stop the gradient through the inner gradient and the carried state.
-        **task_kw: `graphdef`, `cfg`, `beta`, `carry_index` for `task_loss`.
 
     Returns:
         `(outer_loss, aux)`; aux holds `inner_loss`, `inner` and `outer` task aux (each with
         its `state`, `pose`, `depth`, ...), and `adapted` parameters theta'.
     """
-    if first_order:
-        (inner_loss, inner_aux), g = jax.value_and_grad(task_loss, has_aux=True)(params, state, d_i, **task_kw)
-        g = jax.lax.stop_gradient(g)
-        mid_state = jax.lax.stop_gradient(inner_aux["state"])
-        adapted = jax.tree.map(lambda p, gi: p - alpha * gi, params, g)
-    else:
-        # The same theta - alpha grad L(theta, D_i), differentiated through the inner gradient
-        # and the carried state with Hessian-vector products (see _inner_update_hvp).
-        kw = tuple(sorted(task_kw.items()))
-        adapted, (inner_loss, inner_aux) = _inner_update_hvp(params, state, d_i, jnp.asarray(alpha), kw)
-        mid_state = inner_aux["state"]
-    outer_loss, outer_aux = task_loss(adapted, mid_state, d_next, **task_kw)
+    adapted, (inner_loss, inner_aux) = inner_update(params, state, d_i, task, alpha=alpha, first_order=first_order)
+    outer_loss, outer_aux = task_loss(adapted, inner_aux["state"], d_next, task)
     return outer_loss, {"inner_loss": inner_loss, "inner": inner_aux, "outer": outer_aux, "adapted": adapted}
 
 
-def meta_value_and_grad(params, state, d_i, d_next, **kw):
+def meta_value_and_grad(params, state, d_i, d_next, task: Task, *, alpha, first_order: bool = False):
     """`(outer_loss, aux), grad_theta` of `meta_loss` (exact or first-order by `first_order`)."""
-    return jax.value_and_grad(functools.partial(meta_loss, **kw), has_aux=True)(params, state, d_i, d_next)
+    fn = functools.partial(meta_loss, task=task, alpha=alpha, first_order=first_order)
+    return jax.value_and_grad(fn, has_aux=True)(params, state, d_i, d_next)
 
 
-def naive_value_and_grad(params, state, d_i, **kw):
+def naive_value_and_grad(params, state, d_i, task: Task):
     """`(loss, aux), grad_theta` of `naive_loss`."""
-    return jax.value_and_grad(functools.partial(naive_loss, **kw), has_aux=True)(params, state, d_i)
+    return jax.value_and_grad(naive_loss, has_aux=True)(params, state, d_i, task)

@@ -59,7 +59,7 @@ import optax
 from jaxvo.config import Config, adapt_stride
 from jaxvo.geometry import pose_vec_to_matrix
 from jaxvo.meta.objective import meta_value_and_grad, naive_value_and_grad
-from jaxvo.meta.task import StreamState, initial_state, task_loss
+from jaxvo.meta.task import StreamState, Task, initial_state, task_loss
 from jaxvo.modes import ONLINE_MODES as MODES, OPTIMIZERS
 
 _STEP_IDS = itertools.count()  # numbers the steps `make_step` builds in this process
@@ -204,31 +204,31 @@ def _check_window(window: dict, cfg: Config) -> None:
     chex.assert_shape(window["K"], (1, 3, 3))
 
 
-def _frozen_step(state: OnlineState, window: dict, *, task_kw, **_) -> tuple[OnlineState, dict]:
+def _frozen_step(state: OnlineState, window: dict, *, task: Task, **_) -> tuple[OnlineState, dict]:
     """`none`: a forward at the frozen theta."""
-    _check_window(window, task_kw["cfg"])
-    loss, aux = task_loss(state.params, state.stream, window, **task_kw)
+    _check_window(window, task.cfg)
+    loss, aux = task_loss(state.params, state.stream, window, task)
     stream = _select(_all_finite(aux["state"]), aux["state"], state.stream)
     return state._replace(stream=stream, step=state.step + 1), _outputs(aux["pose"], loss, aux)
 
 
-def _naive_step(state: OnlineState, window: dict, *, task_kw, opt, **_) -> tuple[OnlineState, dict]:
+def _naive_step(state: OnlineState, window: dict, *, task: Task, opt, **_) -> tuple[OnlineState, dict]:
     """`naive` (Eq. 2): loss, gradient and poses from one forward on W_t at theta_t; then Adam."""
-    _check_window(window, task_kw["cfg"])
-    (loss, aux), grads = naive_value_and_grad(state.params, state.stream, window, **task_kw)
+    _check_window(window, task.cfg)
+    (loss, aux), grads = naive_value_and_grad(state.params, state.stream, window, task)
     params, opt_state, skips, size = _update(opt, state, loss, grads, jnp.bool_(True))
     stream = _select(_all_finite(aux["state"]), aux["state"], state.stream)
     new = OnlineState(params, opt_state, stream, state.prev, state.step + 1, skips)
     return new, _outputs(aux["pose"], loss, aux, size)
 
 
-def _meta_step(state: OnlineState, window: dict, *, task_kw, opt, alpha, first_order) -> tuple[OnlineState, dict]:
+def _meta_step(state: OnlineState, window: dict, *, task: Task, opt, alpha, first_order) -> tuple[OnlineState, dict]:
     """`meta` (Eq. 3): D_i = previous window, D_{i+1} = W_t; poses from the outer forward at theta'."""
-    _check_window(window, task_kw["cfg"])
+    _check_window(window, task.cfg)
     first = state.step == 0
     d_i = _select(first, window, state.prev)
-    (loss, aux), grads = meta_value_and_grad(state.params, state.stream, d_i, window, alpha=alpha,
-                                             first_order=first_order, **task_kw)
+    (loss, aux), grads = meta_value_and_grad(state.params, state.stream, d_i, window, task, alpha=alpha,
+                                             first_order=first_order)
     pose = jnp.where(first, aux["inner"]["pose"], aux["outer"]["pose"])
     drift = jnp.where(first, alignment_drift(aux["inner"]), alignment_drift(aux["outer"]))
     loss = jnp.where(first, aux["inner_loss"], loss)
@@ -246,7 +246,7 @@ class Rule(NamedTuple):
     """One online-adaptation rule: an entry of `RULES`, the only place a rule is defined.
 
     Attributes:
-        step: the pure step `(state, window, *, task_kw, opt, alpha, first_order) -> (state,
+        step: the pure step `(state, window, *, task, opt, alpha, first_order) -> (state,
             outputs)` (`outputs` as `make_step` returns; unused keywords go to `**_`).
         learns: it updates theta, so it has an optimiser state and reports update sizes.
         two_windows: it learns from `(D_i, D_{i+1})` = (previous, current window) as Eq. 3: it
@@ -287,8 +287,8 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
     """
     check_mode(cfg, online)
     rule = RULES[online]
-    task_kw = dict(graphdef=graphdef, cfg=cfg, beta=feature_beta(cfg), carry_index=adapt_stride(cfg) - 1)
-    body = functools.partial(rule.step, task_kw=task_kw, opt=make_optimizer(cfg) if rule.learns else None,
+    task = Task(graphdef, cfg, beta=feature_beta(cfg), carry_index=adapt_stride(cfg) - 1)
+    body = functools.partial(rule.step, task=task, opt=make_optimizer(cfg) if rule.learns else None,
                              alpha=cfg.meta.inner_lr, first_order=bool(first_order) and rule.two_windows)
     functools.update_wrapper(body, body.func)
     # chex counts traces per (definition stack, source, name): a unique name makes the count

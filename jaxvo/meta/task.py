@@ -11,6 +11,7 @@ same N-frame histories; with `"stream"` the carry flows from window to window.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any, NamedTuple
 
 import jax
@@ -20,6 +21,27 @@ from jaxvo.config import Config
 from jaxvo.geometry import inverse_warp, pose_vec_to_matrix, scale_intrinsics
 from jaxvo.losses import ScaleTerms, self_supervised_loss
 from jaxvo.nets import model
+
+
+@dataclasses.dataclass(frozen=True)
+class Task:
+    """What `L(theta, D)` needs besides theta, the state and the window: bound once, static.
+
+    Frozen and hashable, so it is a static argument of `jit` and of the custom VJP of the exact
+    meta-gradient. Pretraining binds `beta = 1` (plain LayerNorm on the source domain); online
+    adaptation binds `meta.beta` and `carry_index = stride - 1`.
+
+    Attributes:
+        graphdef: network structure (from `model.init`).
+        cfg: configuration (model, loss and the `meta.align` / `meta.lstm_state` readings).
+        beta: feature-alignment rate (1.0 = plain LayerNorm).
+        carry_index: frame after which the stream state is handed to the next window.
+    """
+
+    graphdef: Any
+    cfg: Config
+    beta: float
+    carry_index: int
 
 
 class StreamState(NamedTuple):
@@ -41,23 +63,20 @@ def _pairs(x: jax.Array) -> jax.Array:
     return x.reshape((-1,) + x.shape[2:])
 
 
-def task_loss(params: Any, state: StreamState, window: dict, *, graphdef, cfg: Config, beta,
-              carry_index: int) -> tuple[jax.Array, dict]:
+def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tuple[jax.Array, dict]:
     """The loss `L(theta, D)` of one window, with the stream state threaded through.
 
     Args:
         params: network parameters theta.
         state: stream state before the window.
         window: `images` `(B, N, H, W, 3)` in [0, 1] and `K` `(B, 3, 3)` at that resolution.
-        graphdef: network structure (static).
-        cfg: configuration (static).
-        beta: feature-alignment rate (1.0 = plain LayerNorm).
-        carry_index: frame after which the state is handed to the next window.
+        task: the network and static settings (`Task`).
 
     Returns:
         `(loss, aux)`; aux holds `state` (the new StreamState), `pose` `(B, N - 1, 6)`,
         `depth` `(B, N, H, W, 1)` at full resolution, `observed` statistics and loss `terms`.
     """
+    graphdef, cfg, beta, carry_index = task.graphdef, task.cfg, task.beta, task.carry_index
     images, K = window["images"], window["K"]
     b, n, h, w, _ = images.shape
     per_window = cfg.meta.lstm_state == "window"

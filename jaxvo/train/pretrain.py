@@ -26,7 +26,7 @@ import optax
 
 from jaxvo import data, records
 from jaxvo.config import Config, train_stride
-from jaxvo.meta import initial_state, meta_value_and_grad, naive_value_and_grad
+from jaxvo.meta import Task, initial_state, meta_value_and_grad, naive_value_and_grad
 from jaxvo.nets.feature_align import update_source
 from jaxvo.train import checkpoint, optim, parallel
 from jaxvo.train import state as state_lib
@@ -69,15 +69,15 @@ def step_fn(state: TrainState, batch: dict, *, cfg: Config, graphdef) -> tuple[T
     d_i, d_next = split_window(batch, cfg)
     stream = initial_state(state.source_stats, cfg, d_i["images"].shape[0])
     alpha = optim.inner_lr(cfg, state.step)
-    common = dict(graphdef=graphdef, cfg=cfg, beta=1.0, carry_index=min(train_stride(cfg), cfg.model.window) - 1)
+    task = Task(graphdef, cfg, beta=1.0, carry_index=min(train_stride(cfg), cfg.model.window) - 1)
     metrics = {}
     if cfg.train.objective == "meta":
-        (loss, aux), grads = meta_value_and_grad(state.params, stream, d_i, d_next, alpha=alpha,
-                                                 first_order=cfg.meta.first_order, **common)
+        (loss, aux), grads = meta_value_and_grad(state.params, stream, d_i, d_next, task, alpha=alpha,
+                                                 first_order=cfg.meta.first_order)
         observed = aux["inner"]["observed"]
         metrics["inner_loss"] = aux["inner_loss"]
     else:
-        (loss, aux), grads = naive_value_and_grad(state.params, stream, d_i, **common)
+        (loss, aux), grads = naive_value_and_grad(state.params, stream, d_i, task)
         observed = aux["observed"]
 
     optimizer = optim.make_optimizer(cfg)

@@ -289,9 +289,11 @@ def test_step_is_traced_once(adapt, world, steps):
     assert again["frames"] == FRAMES and again["compile_s"] < max(first["compile_s"], 0.5)
     step = steps("none")
     state = init_online_state(world.params, world.stats, CFG, online="none")
-    bigger = {"images": jnp.zeros((1, N + 1, CFG.model.height, CFG.model.width, 3)), "K": jnp.eye(3)[None]}
+    size = (CFG.model.height, CFG.model.width, 3)
+    # The first trace (a no-op when another test of this worker traced it), then a second shape.
+    state, _ = step(state, {"images": jnp.zeros((1, N, *size)), "K": jnp.eye(3)[None]})
     with pytest.raises(AssertionError, match="traced > 1"):
-        step(state, bigger)
+        step(state, {"images": jnp.zeros((1, N + 1, *size)), "K": jnp.eye(3)[None]})
 
 
 def test_cli_json(world, tmp_path, capsys):
@@ -336,8 +338,8 @@ def test_a_fourth_rule_is_one_table_entry(adapt, world, tmp_path, monkeypatch):
     its poses and losses are the frozen rule's."""
     from jaxvo.meta import online as online_lib
 
-    def dry_step(state, window, *, task_kw, opt, **_):
-        new, out = online_lib._naive_step(state, window, task_kw=task_kw, opt=opt)
+    def dry_step(state, window, *, task, opt, **_):
+        new, out = online_lib._naive_step(state, window, task=task, opt=opt)
         return new._replace(params=state.params, opt_state=state.opt_state), out
 
     monkeypatch.setitem(online_lib.RULES, "dry", online_lib.Rule(dry_step, learns=True, two_windows=False))

@@ -20,7 +20,7 @@ from jaxvo.data import load_window, open_sequence
 from jaxvo.data.synth import ensure_dataset
 from jaxvo.geometry import pose_vec_to_matrix
 from jaxvo.meta.online import feature_beta, init_online_state, make_step
-from jaxvo.meta.task import initial_state, task_loss
+from jaxvo.meta.task import Task, initial_state, task_loss
 from jaxvo.nets import model
 
 CFG = dataclasses.replace(
@@ -59,8 +59,8 @@ def _run(step, state, windows):
 
 
 def _loss_fn(world, cfg):
-    kw = dict(graphdef=world.graphdef, cfg=cfg, beta=feature_beta(cfg), carry_index=config.adapt_stride(cfg) - 1)
-    return jax.jit(functools.partial(task_loss, **kw)), jax.jit(jax.grad(functools.partial(task_loss, **kw), has_aux=True))
+    task = Task(world.graphdef, cfg, beta=feature_beta(cfg), carry_index=config.adapt_stride(cfg) - 1)
+    return jax.jit(functools.partial(task_loss, task=task)), jax.jit(jax.grad(functools.partial(task_loss, task=task), has_aux=True))
 
 
 def _sgd(params, grads, lr):
@@ -121,8 +121,8 @@ def _long_scan_state(world, cfg, windows, stride):
     """The stream state after `windows` windows `stride` apart, from one forward over all their
     frames as a single window, handed over after frame `windows * stride - 1`."""
     frames = (windows - 1) * stride + N
-    kw = dict(graphdef=world.graphdef, cfg=cfg, beta=feature_beta(cfg), carry_index=windows * stride - 1)
-    _, aux = jax.jit(functools.partial(task_loss, **kw))(world.params, initial_state(world.stats, cfg, 1),
+    task = Task(world.graphdef, cfg, beta=feature_beta(cfg), carry_index=windows * stride - 1)
+    _, aux = jax.jit(functools.partial(task_loss, task=task))(world.params, initial_state(world.stats, cfg, 1),
                                                          world.window(0, frames))
     return aux["state"]
 

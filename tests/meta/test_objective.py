@@ -21,7 +21,7 @@ import pytest
 from jax import enable_x64
 
 from jaxvo import config
-from jaxvo.meta import initial_state, meta_loss, meta_value_and_grad, naive_value_and_grad, task_loss
+from jaxvo.meta import Task, initial_state, meta_loss, meta_value_and_grad, naive_value_and_grad, task_loss
 from jaxvo.nets import model
 
 # A micro network: the smallest that still has every part (ConvLSTM, aligned LN, mask, 2 scales).
@@ -58,13 +58,13 @@ VARIANTS = {
 }
 
 
-def _hand_objective(params, state, d_i, d_next, *, alpha, **task_kw):
+def _hand_objective(params, state, d_i, d_next, task, *, alpha):
     """`(f(theta), theta', S_{i+1})` of Eq. 3, built from `task_loss` and `jax.grad` only."""
-    inner = lambda p: task_loss(p, state, d_i, **task_kw)
+    inner = lambda p: task_loss(p, state, d_i, task)
     g = jax.grad(lambda p: inner(p)[0])(params)
     mid_state = inner(params)[1]["state"]
     adapted = jax.tree.map(lambda p, gi: p - alpha * gi, params, g)
-    return task_loss(adapted, mid_state, d_next, **task_kw)[0], adapted, mid_state
+    return task_loss(adapted, mid_state, d_next, task)[0], adapted, mid_state
 
 
 @functools.lru_cache(maxsize=None)
@@ -77,17 +77,17 @@ def _f64_problem(variant="full"):
         state = initial_state(stats, cfg, 1)
         state = jax.tree.map(lambda x: jnp.asarray(x, jnp.float64), state)
         d_i, d_next = _windows(jnp.float64)
-        kw = dict(graphdef=graphdef, cfg=cfg, beta=0.5, carry_index=0, alpha=ALPHA)
+        task = Task(graphdef, cfg, beta=0.5, carry_index=0)
         # The reference: the hand-built objective, not meta_loss itself. Data and state are
         # arguments of the jitted functions, not captured constants: XLA would constant-fold
         # the SSIM filters over captured images, which makes the compile many times slower.
-        hand_jit = jax.jit(lambda p, s, a, b: _hand_objective(p, s, a, b, **kw))
+        hand_jit = jax.jit(lambda p, s, a, b: _hand_objective(p, s, a, b, task, alpha=ALPHA))
         hand = lambda p: hand_jit(p, state, d_i, d_next)
         value = lambda p: hand(p)[0]
-        grad_jit = {fo: jax.jit(lambda p, s, a, b, fo=fo: meta_value_and_grad(p, s, a, b, first_order=fo, **kw))
+        grad_jit = {fo: jax.jit(lambda p, s, a, b, fo=fo: meta_value_and_grad(p, s, a, b, task, alpha=ALPHA, first_order=fo))
                     for fo in (False, True)}
         grads = {fo: (lambda p, fo=fo: grad_jit[fo](p, state, d_i, d_next)) for fo in (False, True)}
-        return params, state, d_i, d_next, kw, value, grads, hand
+        return params, state, d_i, d_next, task, value, grads, hand
 
 
 @pytest.fixture(scope="module")
@@ -133,28 +133,26 @@ def test_exact_meta_gradient_matches_central_finite_differences(variant):
 
 
 def test_meta_loss_value_is_hand_built_objective(f64_problem):
-    params, state, d_i, d_next, kw, value, grads, hand = f64_problem
+    params, state, d_i, d_next, task, value, grads, hand = f64_problem
     with enable_x64():
-        loss, aux = jax.jit(lambda p, s, a, b: meta_loss(p, s, a, b, **kw))(params, state, d_i, d_next)
+        loss, aux = jax.jit(lambda p, s, a, b: meta_loss(p, s, a, b, task, alpha=ALPHA))(params, state, d_i, d_next)
         f, adapted, mid_state = hand(params)
         np.testing.assert_allclose(float(loss), float(f), rtol=1e-12)
         chex.assert_trees_all_close(aux["adapted"], adapted, rtol=1e-10, atol=1e-14)
         chex.assert_trees_all_close(aux["inner"]["state"], mid_state, rtol=1e-10, atol=1e-14)
         # The data are such that using D_i for D_{i+1} or skipping the inner step changes f.
-        task_kw = {k: v for k, v in kw.items() if k != "alpha"}
-        assert abs(float(task_loss(adapted, mid_state, d_i, **task_kw)[0]) - float(f)) > 1e-6
-        assert abs(float(task_loss(params, mid_state, d_next, **task_kw)[0]) - float(f)) > 1e-6
+        assert abs(float(task_loss(adapted, mid_state, d_i, task)[0]) - float(f)) > 1e-6
+        assert abs(float(task_loss(params, mid_state, d_next, task)[0]) - float(f)) > 1e-6
 
 
 def test_first_order_gradient_is_outer_gradient_at_hand_built_adapted_parameters(f64_problem):
     """First-order MAML: grad_theta' L(theta', S_{i+1}, D_{i+1}) at the hand-built theta', with the
     inner gradient and S_{i+1} stopped (constants)."""
-    params, state, d_i, d_next, kw, _, grads, hand = f64_problem
+    params, state, d_i, d_next, task, _, grads, hand = f64_problem
     with enable_x64():
         (l_fo, _), g_fo = grads[True](params)
         f, adapted, mid_state = hand(params)
-        task_kw = {k: v for k, v in kw.items() if k != "alpha"}
-        g_outer = jax.jit(jax.grad(lambda q, s, b: task_loss(q, s, b, **task_kw)[0]))(adapted, mid_state, d_next)
+        g_outer = jax.jit(jax.grad(lambda q, s, b: task_loss(q, s, b, task)[0]))(adapted, mid_state, d_next)
         np.testing.assert_allclose(float(l_fo), float(f), rtol=1e-12)
         chex.assert_trees_all_close(g_fo, g_outer, rtol=1e-8, atol=1e-12)
 
@@ -178,8 +176,8 @@ def test_meta_step_traces_once_and_gradients_are_finite():
     @jax.jit
     @chex.assert_max_traces(n=1)
     def step(params, state, d_i, d_next):
-        (loss, aux), g = meta_value_and_grad(params, state, d_i, d_next, graphdef=graphdef, cfg=cfg, beta=0.5,
-                                             carry_index=0, alpha=1e-4, first_order=False)
+        (loss, aux), g = meta_value_and_grad(params, state, d_i, d_next, Task(graphdef, cfg, beta=0.5, carry_index=0),
+                                             alpha=1e-4, first_order=False)
         new = jax.tree.map(lambda p, gi: p - 1e-4 * gi, params, g)
         return new, aux["inner"]["state"], loss, g
 
@@ -195,11 +193,11 @@ def test_naive_gradient_is_gradient_of_window_loss():
     graphdef, params, stats = model.init(jax.random.PRNGKey(2), MICRO.model)
     state = initial_state(stats, MICRO, 1)
     d_i, _ = _windows(jnp.float32)
-    kw = dict(graphdef=graphdef, cfg=MICRO, beta=0.5, carry_index=0)
-    (loss, aux), g = jax.jit(functools.partial(naive_value_and_grad, **kw))(params, state, d_i)
+    task = Task(graphdef, MICRO, beta=0.5, carry_index=0)
+    (loss, aux), g = jax.jit(functools.partial(naive_value_and_grad, task=task))(params, state, d_i)
     # The reference: jax.grad of task_loss itself (one compile for value and gradient).
     (ref_loss, ref_aux), ref_g = jax.jit(jax.value_and_grad(
-        lambda p, s, a: task_loss(p, s, a, **kw), has_aux=True))(params, state, d_i)
+        lambda p, s, a: task_loss(p, s, a, task), has_aux=True))(params, state, d_i)
     assert np.isfinite(float(loss)) and float(loss) > 0
     np.testing.assert_allclose(float(loss), float(ref_loss), rtol=1e-6)
     assert aux["pose"].shape == (1, MICRO.model.window - 1, 6)

@@ -26,7 +26,7 @@ import optax
 import pytest
 
 from jaxvo.config import override, tiny
-from jaxvo.meta import initial_state, task_loss
+from jaxvo.meta import Task, initial_state, task_loss
 from jaxvo.train import pretrain
 from jaxvo.train import state as state_lib
 
@@ -79,14 +79,14 @@ def _hand_update(st, batch, graphdef, cfg):
     d_next = {"images": batch["images"][:, STRIDE:STRIDE + n], "K": batch["K"]}
     factor = 0.5 ** (STEP // HALVE)
     alpha, lr = ALPHA * factor, LR * factor
-    kw = dict(graphdef=graphdef, cfg=cfg, beta=1.0, carry_index=STRIDE - 1)
+    task = Task(graphdef, cfg, beta=1.0, carry_index=STRIDE - 1)
 
     @jax.jit
     def grads(params, source_stats, d_i, d_next):  # data as arguments: no constant folding of the SSIM filters
         stream = initial_state(source_stats, cfg, d_i["images"].shape[0])
-        (inner_loss, inner_aux), g_in = jax.value_and_grad(task_loss, has_aux=True)(params, stream, d_i, **kw)
+        (inner_loss, inner_aux), g_in = jax.value_and_grad(task_loss, has_aux=True)(params, stream, d_i, task)
         adapted = jax.tree.map(lambda p, g: p - alpha * g, params, g_in)
-        outer_loss, g = jax.value_and_grad(lambda q: task_loss(q, inner_aux["state"], d_next, **kw)[0])(adapted)
+        outer_loss, g = jax.value_and_grad(lambda q: task_loss(q, inner_aux["state"], d_next, task)[0])(adapted)
         return inner_loss, outer_loss, g
 
     inner_loss, outer_loss, g = grads(st.params, st.source_stats, d_i, d_next)
