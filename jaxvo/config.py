@@ -33,6 +33,8 @@ class ModelConfig:
     mask_channels: tuple[int, ...] = (16, 32, 64, 128)
     mask_kernels: tuple[int, ...] = (7, 5, 3, 3)
     num_scales: int = 4  # disparity / mask scales (SfMLearner: 4)
+    # Encoder backbone: a module of jaxvo/nets/encoders/ ("conv": the paper's plain conv layers).
+    encoder: str = "conv"
     conv_lstm: bool = True  # ConvLSTM at the deepest encoder level (paper: on)
     lstm_kernel: int = 3  # px, ConvLSTM gate convolution size
     min_depth: float = 0.1  # m, depth = 1 / (disp_min + (disp_max - disp_min) * sigmoid)
@@ -234,6 +236,9 @@ def validate(cfg: Config) -> Config:
     for (section, field), choices in _CHOICES.items():
         value = getattr(getattr(cfg, section), field)
         need(value in choices, f"{section}.{field}", value, "one of " + ", ".join(map(repr, choices)))
+    from jaxvo.nets.encoders import names as encoders  # JAX-free: lists jaxvo/nets/encoders/
+
+    need(m.encoder in encoders(), "model.encoder", m.encoder, "one of " + ", ".join(map(repr, encoders())))
     need(m.height >= 2, "model.height", m.height, "an integer >= 2")
     need(m.width >= 2, "model.width", m.width, "an integer >= 2")
     need(m.window >= 2, "model.window", m.window, "at least 2 frames")

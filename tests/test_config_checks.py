@@ -34,6 +34,7 @@ BAD = [
     ("train.val_every=-1", "train.val_every=-1"),
     ("train.val_frames=2", "train.val_frames=2: expected at least the window of 3 frames"),
     ("model.window=1", "model.window=1: expected at least 2 frames"),
+    ("model.encoder=resnet99", "model.encoder='resnet99': expected one of 'conv'"),
     ("model.height=1", "model.height=1"),
     ("model.depth_kernels=(3, 3)", "model.depth_kernels=(3, 3): expected one kernel size per level"),
     ("model.pose_scale=0.0", "model.pose_scale=0.0"),

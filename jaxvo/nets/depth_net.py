@@ -8,7 +8,8 @@ from flax import nnx
 from jaxvo.config import ModelConfig
 from jaxvo.nets.conv_lstm import LSTMState
 from jaxvo.nets.feature_align import StatsTape
-from jaxvo.nets.unet import Decoder, Encoder
+from jaxvo.nets.encoders import encoder_class
+from jaxvo.nets.unet import Decoder
 
 IMAGE_MEAN, IMAGE_STD = 0.45, 0.225  # input standardisation of [0, 1] images
 
@@ -18,7 +19,7 @@ class DepthNet(nnx.Module):
 
     def __init__(self, cfg: ModelConfig, *, rngs: nnx.Rngs):
         kw = dict(eps=cfg.norm_eps, rngs=rngs)
-        self.encoder = Encoder(3, cfg.depth_channels, cfg.depth_kernels, "depth",
+        self.encoder = encoder_class(cfg.encoder)(3, cfg.depth_channels, cfg.depth_kernels, "depth",
                                lstm_kernel=cfg.lstm_kernel, use_lstm=cfg.conv_lstm, **kw)
         self.decoder = Decoder(cfg.depth_channels, "depth", num_scales=cfg.num_scales, out_channels=1, **kw)
         self.disp_min, self.disp_max = 1.0 / cfg.max_depth, 1.0 / cfg.min_depth

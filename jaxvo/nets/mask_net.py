@@ -11,13 +11,14 @@ from flax import nnx
 
 from jaxvo.config import ModelConfig
 from jaxvo.nets.feature_align import StatsTape
-from jaxvo.nets.unet import Decoder, Encoder
+from jaxvo.nets.encoders import encoder_class
+from jaxvo.nets.unet import Decoder
 
 
 class MaskNet(nnx.Module):
     def __init__(self, cfg: ModelConfig, *, rngs: nnx.Rngs):
         kw = dict(eps=cfg.norm_eps, rngs=rngs)
-        self.encoder = Encoder(9, cfg.mask_channels, cfg.mask_kernels, "mask",
+        self.encoder = encoder_class(cfg.encoder)(9, cfg.mask_channels, cfg.mask_kernels, "mask",
                                lstm_kernel=cfg.lstm_kernel, use_lstm=False, **kw)
         self.decoder = Decoder(cfg.mask_channels, "mask", num_scales=cfg.num_scales, out_channels=1, **kw)
 

@@ -24,7 +24,7 @@ from jaxvo.nets import feature_align
 from jaxvo.nets.conv_lstm import zeros_state
 from jaxvo.nets.depth_net import DepthNet
 from jaxvo.nets.feature_align import AlignedNorm, FeatureStats, StatsTape
-from jaxvo.nets.layers import conv_out_size
+from jaxvo.nets.encoders import encoder_class
 from jaxvo.nets.mask_net import MaskNet
 from jaxvo.nets.pose_net import PoseNet
 
@@ -63,16 +63,13 @@ def init(key: jax.Array, cfg: ModelConfig) -> tuple[nnx.GraphDef, Params, Stats]
 
 
 def init_carry(cfg: ModelConfig, batch: int) -> dict:
-    """Zero ConvLSTM state at the bottom of the DepthNet and PoseNet encoders."""
+    """Zero ConvLSTM state at the bottom of the DepthNet and PoseNet encoders (shapes from the encoder)."""
     if not cfg.conv_lstm:
         return {}
-    levels = len(cfg.depth_channels)
-    dh, dw = conv_out_size(cfg.height, levels), conv_out_size(cfg.width, levels)
-    levels = len(cfg.pose_channels)
-    ph, pw = conv_out_size(cfg.height, levels), conv_out_size(cfg.width, levels)
+    shapes = encoder_class(cfg.encoder).feature_shapes
     return {
-        "depth": zeros_state(batch, dh, dw, cfg.depth_channels[-1]),
-        "pose": zeros_state(batch, ph, pw, cfg.pose_channels[-1]),
+        "depth": zeros_state(batch, *shapes(cfg.depth_channels, cfg.height, cfg.width)[-1]),
+        "pose": zeros_state(batch, *shapes(cfg.pose_channels, cfg.height, cfg.width)[-1]),
     }
 
 

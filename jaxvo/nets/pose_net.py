@@ -18,7 +18,7 @@ from jaxvo.nets.conv_lstm import LSTMState
 from jaxvo.nets.depth_net import IMAGE_MEAN, IMAGE_STD
 from jaxvo.nets.feature_align import StatsTape
 from jaxvo.nets.layers import ConvNorm, DenseNorm
-from jaxvo.nets.unet import Encoder
+from jaxvo.nets.encoders import encoder_class
 
 
 class _Branch(nnx.Module):
@@ -37,7 +37,7 @@ class _Branch(nnx.Module):
 class PoseNet(nnx.Module):
     def __init__(self, cfg: ModelConfig, *, rngs: nnx.Rngs):
         kw = dict(eps=cfg.norm_eps, rngs=rngs)
-        self.encoder = Encoder(8, cfg.pose_channels, cfg.pose_kernels, "pose",
+        self.encoder = encoder_class(cfg.encoder)(8, cfg.pose_channels, cfg.pose_kernels, "pose",
                                lstm_kernel=cfg.lstm_kernel, use_lstm=cfg.conv_lstm, **kw)
         c = cfg.pose_channels[-1]
         self.rotation = _Branch(c, cfg.pose_hidden, "pose.rot", **kw)

@@ -1,4 +1,5 @@
-"""The U-shaped encoder-decoder shared by DepthNet and MaskNet (SfMLearner's DispNet layout)."""
+"""The U-shaped decoder shared by DepthNet and MaskNet (SfMLearner's DispNet layout); the
+encoders are `jaxvo.nets.encoders`."""
 
 from __future__ import annotations
 
@@ -6,33 +7,8 @@ import jax
 import jax.numpy as jnp
 from flax import nnx
 
-from jaxvo.nets.conv_lstm import ConvLSTM, LSTMState
 from jaxvo.nets.feature_align import StatsTape
 from jaxvo.nets.layers import ConvHead, ConvNorm, upsample_to
-
-
-class Encoder(nnx.Module):
-    """Levels of (stride-2 conv, stride-1 conv), each ConvNorm; optional ConvLSTM at the bottom."""
-
-    def __init__(self, cin, channels, kernels, name, *, lstm_kernel, use_lstm, eps, rngs):
-        layers = {}
-        for i, (c, k) in enumerate(zip(channels, kernels)):
-            layers[f"{i}a"] = ConvNorm(cin, c, k, 2, f"{name}.enc{i}a", eps=eps, rngs=rngs)
-            layers[f"{i}b"] = ConvNorm(c, c, k, 1, f"{name}.enc{i}b", eps=eps, rngs=rngs)
-            cin = c
-        self.layers = nnx.Dict(layers)
-        self.levels = len(channels)
-        self.lstm = ConvLSTM(channels[-1], lstm_kernel, rngs=rngs) if use_lstm else None
-
-    def __call__(self, x, tape: StatsTape, state: LSTMState | None):
-        """`x` `(B, N, H, W, C)` -> per-level features (finest first), carried LSTM state."""
-        skips = []
-        for i in range(self.levels):
-            x = self.layers[f"{i}b"](self.layers[f"{i}a"](x, tape), tape)
-            skips.append(x)
-        if self.lstm is not None:
-            skips[-1], state = self.lstm(skips[-1], state, tape.carry_index)
-        return skips, state
 
 
 class Decoder(nnx.Module):

@@ -221,3 +221,19 @@ def test_source_statistics_keep_layers_that_did_not_run():
     new = fa.update_source(src, {"a": fa.FeatureStats(jnp.array(1.0), jnp.array(1.0))}, 0.5)
     np.testing.assert_allclose(new["a"].mean, 0.5)
     assert new["b"] is src["b"]
+
+
+def test_encoder_shapes_are_what_the_network_computes(net):
+    """`Encoder.feature_shapes` (what `init_carry` and the decoders read) against the features
+    the built encoder produces, and the ConvLSTM carry the network hands on."""
+    from jaxvo.nets.encoders import encoder_class
+
+    graphdef, params, stats, frames, run = net
+    enc = encoder_class(CFG.encoder)
+    net_ = nnx.merge(graphdef, params)
+    tape = fa.StatsTape(fa.stream_stats(stats, B), 1.0, 0, "window")
+    skips, _ = net_.depth.encoder(frames, tape, model.init_carry(CFG, B)["depth"])
+    assert [s.shape[2:] for s in skips] == enc.feature_shapes(CFG.depth_channels, CFG.height, CFG.width)
+    _, _, carry = run(params, fa.stream_stats(stats, B), frames, model.init_carry(CFG, B), beta=0.5)
+    for name, channels in (("depth", CFG.depth_channels), ("pose", CFG.pose_channels)):
+        assert carry[name].h.shape == (B, *enc.feature_shapes(channels, CFG.height, CFG.width)[-1])
