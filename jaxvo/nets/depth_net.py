@@ -7,8 +7,8 @@ from flax import nnx
 
 from jaxvo.config import ModelConfig
 from jaxvo.nets.conv_lstm import LSTMState
-from jaxvo.nets.feature_align import StatsTape
 from jaxvo.nets.encoders import encoder_class
+from jaxvo.nets.feature_align import StatsTape
 from jaxvo.nets.unet import Decoder
 
 IMAGE_MEAN, IMAGE_STD = 0.45, 0.225  # input standardisation of [0, 1] images

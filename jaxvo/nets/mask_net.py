@@ -10,8 +10,8 @@ import jax
 from flax import nnx
 
 from jaxvo.config import ModelConfig
-from jaxvo.nets.feature_align import StatsTape
 from jaxvo.nets.encoders import encoder_class
+from jaxvo.nets.feature_align import StatsTape
 from jaxvo.nets.unet import Decoder
 
 

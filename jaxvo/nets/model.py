@@ -23,8 +23,8 @@ from jaxvo.config import ModelConfig
 from jaxvo.nets import feature_align
 from jaxvo.nets.conv_lstm import zeros_state
 from jaxvo.nets.depth_net import DepthNet
-from jaxvo.nets.feature_align import AlignedNorm, FeatureStats, StatsTape
 from jaxvo.nets.encoders import encoder_class
+from jaxvo.nets.feature_align import AlignedNorm, FeatureStats, StatsTape
 from jaxvo.nets.mask_net import MaskNet
 from jaxvo.nets.pose_net import PoseNet
 

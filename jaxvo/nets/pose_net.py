@@ -16,9 +16,9 @@ from flax import nnx
 from jaxvo.config import ModelConfig
 from jaxvo.nets.conv_lstm import LSTMState
 from jaxvo.nets.depth_net import IMAGE_MEAN, IMAGE_STD
+from jaxvo.nets.encoders import encoder_class
 from jaxvo.nets.feature_align import StatsTape
 from jaxvo.nets.layers import ConvNorm, DenseNorm
-from jaxvo.nets.encoders import encoder_class
 
 
 class _Branch(nnx.Module):
