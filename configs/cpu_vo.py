@@ -25,4 +25,5 @@ def get_config() -> config.Config:
         train=dataclasses.replace(c.train, lr=5e-4, lr_halve_every=3000, steps=9000, checkpoint_every=250,
                                   weight_decay_mode="decoupled"),
         adapt=dataclasses.replace(c.adapt, lr=5e-4),
+        data=dataclasses.replace(c.data, source_frames=0),  # the preset's 500 frames a sequence
     )

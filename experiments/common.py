@@ -25,7 +25,6 @@ from jaxvo.runtime import enable_compilation_cache
 enable_compilation_cache()  # reruns and scripts sharing a network skip recompiling
 
 HERE = Path(__file__).resolve().parent
-FRAMES = {"mini": 240, "paper": 1000}  # frames per KITTI-layout target (mini: 24 s at 10 Hz, ~190 m)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,7 +44,8 @@ class Setup:
 
     @property
     def frames(self) -> int:
-        return FRAMES.get(self.config, FRAMES["mini"])
+        """Frames per KITTI-layout target: the base config's `data.target_frames` (mini: 240)."""
+        return zoo.model_config("meta", 0, self.config)[0].data.target_frames
 
     @property
     def results(self) -> Path:
@@ -99,7 +99,7 @@ def run(s: Setup, name: str, title: str, rows: list[compare.Row], targets: list[
     records = compare.run_rows(rows, targets, s.seeds, s.out / name, progress=s.progress, run_missing=not s.collect)
     summary = compare.summarise(rows, records)
     configs = {m: model_record(m, s.config) for m in models}
-    frames = zoo.source_frames(s.config) or "the preset's"
+    frames = zoo.model_config("meta", 0, s.config)[0].data.source_frames or "the preset's"
     notes = (notes + "\n\n" if notes else "") + (
         f"Models: the `{s.config}` config pretrained by experiments/zoo.py on {frames}-frame synthetic "
         f"source sequences 00-08; targets: {', '.join(t.name for t in targets)}, {targets[0].frames} "

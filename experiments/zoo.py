@@ -2,7 +2,7 @@
 
 Each model is a base config (`mini` by default: configs/mini.py; `--config paper` for the
 paper's settings on a GPU) plus overrides, pretrained on a synthetic source domain (sequences
-00-08, `SOURCE_FRAMES` frames each at the model's size; the preset's 500 for `paper`) into
+00-08, `data.source_frames` frames each at the model's size: 200 for `mini`, the preset's 500 for `paper`) into
 `experiments/runs/<model>-s<seed>/` (`runs/<config>/...` for other bases) with `train.seed = seed`. Runs resume, and the ones that
 share a network compile once (one process).
 
@@ -17,7 +17,6 @@ import time
 from pathlib import Path
 
 RUNS = Path(__file__).resolve().parent / "runs"
-SOURCE_FRAMES = 200  # frames per source sequence (the preset default is 500)
 
 # name -> (source preset, config overrides). Feature alignment is a run-time switch
 # (pretraining always uses plain LN and collects F_s), so "no FA" rows reuse these models.
@@ -55,23 +54,18 @@ def run_dir(name: str, seed: int, base: str = "mini") -> Path:
     return (RUNS if base == "mini" else RUNS / Path(base).stem) / f"{name}-s{seed}"
 
 
-def source_frames(base: str) -> int | None:
-    """Frames per source sequence: 200 for the CPU configs, the preset's 500 for `paper`."""
-    return None if base == "paper" else SOURCE_FRAMES
-
-
 def pretrain_model(name: str, seed: int, *, base: str = "mini", progress: bool = True) -> Path:
     """Pretrains (or resumes, or finds finished) one zoo model; returns its run directory."""
     from jaxvo.data.synth import ensure_dataset
-    from jaxvo.data.synth.presets import SOURCE_SEQS
     from jaxvo.train.pretrain import pretrain
 
     cfg, source = model_config(name, seed, base)
-    size = (cfg.model.height, cfg.model.width)
-    root = ensure_dataset(source, seqs=SOURCE_SEQS, frames=source_frames(base), size=size, seed=0, progress=progress)
+    d, size = cfg.data, (cfg.model.height, cfg.model.width)
+    root = ensure_dataset(source, seqs=d.source_seqs, frames=d.source_frames or None, size=size, seed=d.seed,
+                          progress=progress)
     out = run_dir(name, seed, base)
     t0 = time.perf_counter()
-    pretrain(cfg, out, data_root=root, seqs=list(SOURCE_SEQS), progress=progress)
+    pretrain(cfg, out, data_root=root, seqs=list(d.source_seqs), progress=progress)
     print(f"zoo: {name} seed {seed}: {out} ({time.perf_counter() - t0:.0f} s)", flush=True)
     return out
 

@@ -116,12 +116,28 @@ class AdaptConfig:
 
 
 @dataclasses.dataclass(frozen=True)
+class DataConfig:
+    """The synthetic data of a run when no `--data` is given (jaxvo/data/synth, docs/data.md).
+
+    Pretraining renders `source_seqs` of `source` (cached); the experiments adapt on unseen
+    target sequences of `target_frames` frames. Nothing here changes the network or a step.
+    """
+
+    source: str = "town_sunny"  # source-domain preset of pretraining
+    source_seqs: tuple[str, ...] = ("00", "01", "02", "03", "04", "05", "06", "07", "08")
+    source_frames: int = 0  # frames per source sequence; 0: the preset's (500)
+    target_frames: int = 1000  # frames per unseen target sequence in experiments/
+    seed: int = 0  # render seed
+
+
+@dataclasses.dataclass(frozen=True)
 class Config:
     model: ModelConfig = ModelConfig()
     loss: LossConfig = LossConfig()
     meta: MetaConfig = MetaConfig()
     train: TrainConfig = TrainConfig()
     adapt: AdaptConfig = AdaptConfig()
+    data: DataConfig = DataConfig()
     name: str = "paper"
 
 
@@ -184,6 +200,11 @@ LEGACY = {
 }
 
 
+# Sections added after models were saved that do not change what a model means: a record
+# without one reads back with its defaults.
+OPTIONAL_SECTIONS = ("data",)
+
+
 def from_dict(d: dict) -> Config:
     """Inverse of `to_dict`; lists become tuples. Fields missing from `d` take their `LEGACY`
     value (the behaviour the record was made with) or else the default."""
@@ -192,6 +213,9 @@ def from_dict(d: dict) -> Config:
         if f.name == "name":
             continue
         cls = type(getattr(Config(), f.name))
+        if f.name in OPTIONAL_SECTIONS and f.name not in d:
+            sections[f.name] = cls()
+            continue
         vals = {k: tuple(v) if isinstance(v, list) else v for k, v in d[f.name].items()}
         for (section, field), value in LEGACY.items():
             if section == f.name and field not in vals:
@@ -227,7 +251,7 @@ def validate(cfg: Config) -> Config:
     Raises:
         ValueError: one line naming the first field out of range, its value and what is expected.
     """
-    m, lo, me, t, a = cfg.model, cfg.loss, cfg.meta, cfg.train, cfg.adapt
+    m, lo, me, t, a, da = cfg.model, cfg.loss, cfg.meta, cfg.train, cfg.adapt, cfg.data
 
     def need(ok: bool, field: str, value, expected: str) -> None:
         if not ok:
@@ -272,6 +296,10 @@ def validate(cfg: Config) -> Config:
     need(t.checkpoint_every >= 0, "train.checkpoint_every", t.checkpoint_every, "a step count >= 0")
     need(t.val_every >= 0, "train.val_every", t.val_every, "a step count >= 0 (0: no validation)")
     need(t.val_frames >= m.window, "train.val_frames", t.val_frames, f"at least the window of {m.window} frames")
+    need(len(da.source_seqs) >= 1, "data.source_seqs", da.source_seqs, "at least one sequence id")
+    need(da.source_frames == 0 or da.source_frames >= m.window + train_stride(cfg), "data.source_frames",
+         da.source_frames, f"0 (the preset's) or at least D_i and D_(i+1): {m.window + train_stride(cfg)} frames")
+    need(da.target_frames >= m.window, "data.target_frames", da.target_frames, f"at least the window of {m.window} frames")
     need(a.lr >= 0, "adapt.lr", a.lr, "a rate >= 0")
     need(a.weight_decay >= 0, "adapt.weight_decay", a.weight_decay, "a decay >= 0")
     need(0 <= a.stride <= m.window - 1, "adapt.stride", a.stride,
@@ -295,6 +323,7 @@ def cpu() -> Config:
             mask_channels=(8, 16, 32, 64), mask_kernels=(5, 3, 3, 3), num_scales=4,
         ),
         train=TrainConfig(batch_size=2, steps=2000, checkpoint_every=200, val_every=500),
+        data=DataConfig(source_frames=100, target_frames=240),
     )
 
 
@@ -309,6 +338,7 @@ def tiny() -> Config:
             mask_channels=(4, 8), mask_kernels=(3, 3), num_scales=2,
         ),
         train=TrainConfig(batch_size=2, steps=40, checkpoint_every=20),
+        data=DataConfig(source_seqs=("00", "01"), source_frames=40, target_frames=100),
     )
 
 
@@ -326,6 +356,8 @@ def mini() -> Config:
         train=dataclasses.replace(t.train, steps=2000, lr=1e-3, lr_halve_every=1000, checkpoint_every=500,
                                   val_every=500),
         adapt=dataclasses.replace(t.adapt, lr=1e-3),
+        # 9 x 200 source frames; 240-frame targets (24 s at 10 Hz, ~190 m) in experiments/.
+        data=DataConfig(source_frames=200, target_frames=240),
     )
 
 

@@ -69,7 +69,9 @@ def differences(saved: dict, requested: dict, ignore=RESUMABLE_FIELDS) -> list[s
     a = _flat({"config": _with_defaults(saved.get("config", {})), "data": saved.get("data", {})})
     b = _flat({"config": requested.get("config", {}), "data": requested.get("data", {})})
     skip = {f"config.{f}" for f in ignore}
-    keys = sorted((set(a) | set(b)) - skip)
+    # The data a run trains on is compared through the record's `data` (root, which names the
+    # rendered frames, and sequences); the data config only says what to render by default.
+    keys = sorted(k for k in (set(a) | set(b)) - skip if not k.startswith("config.data."))
     return [f"{k.removeprefix('config.')}: {a.get(k, '<missing>')!r} (run) != {b.get(k, '<missing>')!r} (requested)"
             for k in keys if a.get(k, "<missing>") != b.get(k, "<missing>")]
 

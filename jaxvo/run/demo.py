@@ -32,17 +32,12 @@ def shipped_model() -> Path:
 
 
 def _pretrain_here(out: Path, progress: bool) -> Path:
-    """Pretrains the `mini` config on town_sunny 00-08 (200 frames each) into `out/pretrain`."""
+    """Pretrains the `mini` config on its `data` (town_sunny 00-08, 200 frames each) into `out/pretrain`."""
     from jaxvo.config import load_config
-    from jaxvo.data.synth import ensure_dataset
-    from jaxvo.data.synth.presets import SOURCE_SEQS
     from jaxvo.train.pretrain import pretrain
 
-    cfg = load_config("mini")
-    root = ensure_dataset("town_sunny", seqs=SOURCE_SEQS, frames=200, size=(cfg.model.height, cfg.model.width),
-                          seed=0, progress=progress)
     run = out / "pretrain"
-    pretrain(cfg, run, data_root=root, seqs=list(SOURCE_SEQS), progress=progress)
+    pretrain(load_config("mini"), run, progress=progress)
     return run
 
 

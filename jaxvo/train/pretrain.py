@@ -39,7 +39,7 @@ OBJECTIVES = ("meta", "standard")
 def step_config(cfg: Config) -> Config:
     """`cfg` without the loop-only fields, so runs differing only in those share one compile."""
     train = dataclasses.replace(cfg.train, steps=0, checkpoint_every=0, seed=0, val_every=0, val_seq="", val_frames=0)
-    return dataclasses.replace(cfg, train=train, adapt=type(cfg.adapt)(), name="")
+    return dataclasses.replace(cfg, train=train, adapt=type(cfg.adapt)(), data=type(cfg.data)(), name="")
 
 
 def split_window(batch: dict, cfg: Config) -> tuple[dict, dict]:
@@ -108,9 +108,10 @@ train_step = jax.jit(step_fn, static_argnames=("cfg", "graphdef"), donate_argnum
 def source_sequences(cfg: Config, *, data_root=None, seqs=None, progress: bool = False):
     """The source-domain sequences and the data record of a run.
 
-    With `data_root`, opens `seqs` (default 00-08) there; without, renders the synthetic source
-    domain `town_sunny` at the model's size (cached): 2 x 40 frames for `tiny`, 9 x 100 for
-    `cpu`, the preset's 9 x 500 otherwise.
+    With `data_root`, opens `seqs` (default 00-08) there; without, renders `cfg.data`: the
+    sequences `data.source_seqs` of the preset `data.source` at the model's size, with
+    `data.source_frames` frames each (cached; `tiny` 2 x 40, `cpu` 9 x 100, `mini` 9 x 200, the
+    preset's 9 x 500 for `paper`).
 
     Returns:
         `(sequences, record)`, record `{'root', 'seqs'}` as stored in `config.json`.
@@ -120,9 +121,10 @@ def source_sequences(cfg: Config, *, data_root=None, seqs=None, progress: bool =
 
     size = (cfg.model.height, cfg.model.width)
     if data_root is None:
-        default_seqs, frames = {"tiny": (SOURCE_SEQS[:2], 40), "cpu": (SOURCE_SEQS, 100)}.get(cfg.name, (SOURCE_SEQS, None))
-        seqs = list(seqs or default_seqs)
-        root = ensure_dataset("town_sunny", seqs=seqs, frames=frames, size=size, seed=0, progress=progress)
+        d = cfg.data
+        seqs = list(seqs or d.source_seqs)
+        root = ensure_dataset(d.source, seqs=seqs, frames=d.source_frames or None, size=size, seed=d.seed,
+                              progress=progress)
         rec_root = f"synth:{Path(root).name}"
     else:
         seqs = list(seqs or SOURCE_SEQS)

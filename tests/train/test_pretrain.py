@@ -17,7 +17,7 @@ import orbax.checkpoint as ocp
 import pytest
 
 from jaxvo import cli, model_io, records
-from jaxvo.config import from_dict, override, tiny, to_dict, train_stride
+from jaxvo.config import from_dict, load_config, override, tiny, to_dict, train_stride
 from jaxvo.train import checkpoint, parallel, pretrain
 from jaxvo.train import state as state_lib
 
@@ -163,3 +163,27 @@ def test_a_record_made_before_the_fidelity_settings_keeps_its_readings():
     assert (cfg.meta.align, cfg.meta.lstm_state, cfg.loss.l1, cfg.adapt.optimizer) == ("frame", "stream", "mean", "adam")
     fields = sorted(d.split(":")[0] for d in records.differences(old, new))
     assert fields == ["adapt.optimizer", "loss.l1", "meta.align", "meta.lstm_state"]
+
+
+def test_data_config_is_what_pretraining_renders_and_not_what_a_resume_compares(monkeypatch):
+    """`cfg.data` replaces the old per-preset-name switch: `source_sequences` renders exactly
+    its preset, sequences, frames and seed. A record written before the section existed reads
+    back with its defaults, and the section is not compared on resume (the record's `data`,
+    root and sequences, is)."""
+    calls = []
+    monkeypatch.setattr("jaxvo.data.synth.ensure_dataset", lambda preset, **kw: calls.append((preset, kw)) or "/r")
+    monkeypatch.setattr("jaxvo.data.open_sequence", lambda s, data_root: (s, data_root))
+    for cfg, seqs, frames in ((tiny(), ["00", "01"], 40), (override(tiny(), ["data.source_frames=0"]), ["00", "01"], None),
+                              (load_config("mini"), [f"{i:02d}" for i in range(9)], 200)):
+        calls.clear()
+        seq_list, rec = pretrain.source_sequences(cfg)
+        (preset, kw), = calls
+        assert preset == cfg.data.source == "town_sunny" and kw["seqs"] == seqs and kw["frames"] == frames
+        assert kw["seed"] == 0 and kw["size"] == (cfg.model.height, cfg.model.width) and rec["seqs"] == seqs
+    new = records.record(_cfg(5), {"root": "x", "seqs": ["00"]})
+    old = json.loads(json.dumps(new))
+    del old["config"]["data"]
+    assert from_dict(old["config"]).data == type(tiny().data)()
+    assert records.differences(old, new) == []
+    other = records.record(_cfg(5, ["data.target_frames=500"]), {"root": "x", "seqs": ["00"]})
+    assert records.differences(new, other) == []
