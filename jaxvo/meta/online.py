@@ -81,7 +81,7 @@ def feature_beta(cfg: Config) -> float:
     return cfg.meta.beta if cfg.meta.feature_align else 1.0
 
 
-def make_optimizer(cfg: Config) -> optax.GradientTransformation:
+def online_optimizer(cfg: Config) -> optax.GradientTransformation:
     """The run-time update: `sgd` (Eq. 2 / Eq. 3, `theta - lr g`) or `adam` at `cfg.adapt.lr`.
 
     `adam` uses the pretraining betas (paper: 0.9, 0.99). A positive `adapt.weight_decay` adds
@@ -120,7 +120,7 @@ def init_online_state(params, source_stats: dict, cfg: Config, *, online: str) -
     """
     check_mode(cfg, online)
     rule = RULES[online]
-    opt_state = make_optimizer(cfg).init(_flat(params)) if rule.learns else ()
+    opt_state = online_optimizer(cfg).init(_flat(params)) if rule.learns else ()
     m = cfg.model
     prev = {}
     if rule.two_windows:
@@ -288,7 +288,7 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
     check_mode(cfg, online)
     rule = RULES[online]
     task = Task(graphdef, cfg, beta=feature_beta(cfg), carry_index=adapt_stride(cfg) - 1)
-    body = functools.partial(rule.step, task=task, opt=make_optimizer(cfg) if rule.learns else None,
+    body = functools.partial(rule.step, task=task, opt=online_optimizer(cfg) if rule.learns else None,
                              alpha=cfg.meta.inner_lr, first_order=bool(first_order) and rule.two_windows)
     functools.update_wrapper(body, body.func)
     # chex counts traces per (definition stack, source, name): a unique name makes the count

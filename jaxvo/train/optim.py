@@ -22,7 +22,7 @@ def halving(base: float, every: int):
     return schedule
 
 
-def make_optimizer(cfg: Config) -> optax.GradientTransformation:
+def pretrain_optimizer(cfg: Config) -> optax.GradientTransformation:
     """`add_decayed_weights(wd) -> scale_by_adam(b1, b2) -> scale_by_learning_rate(halving lr)`.
 
     With `train.weight_decay_mode="decoupled"` the decay moves after Adam (AdamW: `w -= lr (adam(g)

@@ -80,7 +80,7 @@ def step_fn(state: TrainState, batch: dict, *, cfg: Config, graphdef) -> tuple[T
         (loss, aux), grads = naive_value_and_grad(state.params, stream, d_i, task)
         observed = aux["observed"]
 
-    optimizer = optim.make_optimizer(cfg)
+    optimizer = optim.pretrain_optimizer(cfg)
     updates, opt_state = optimizer.update(grads, state.opt_state, state.params)
     params = optax.apply_updates(state.params, updates)
     # Only layers that ran update F_s (MaskNet's do not with `loss.use_mask=False`).

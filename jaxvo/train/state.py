@@ -22,7 +22,7 @@ class TrainState(NamedTuple):
 
     Attributes:
         params: network parameters theta (plain nested dict).
-        opt_state: optax state of `optim.make_optimizer(cfg.train)`.
+        opt_state: optax state of `optim.pretrain_optimizer(cfg)`.
         source_stats: `{layer: FeatureStats(mean (), var ())}`, the collected source statistics
             `F_s` (section 4.3), an EMA of the statistics seen in training.
         step: `()` int32, number of steps taken (skipped non-finite steps included).
@@ -45,7 +45,7 @@ def create(cfg: Config) -> tuple[Any, TrainState]:
     key = jax.random.PRNGKey(cfg.train.seed)
     init_key, run_key = jax.random.split(key)
     graphdef, params, stats = model.init(init_key, cfg.model)
-    opt_state = optim.make_optimizer(cfg).init(params)
+    opt_state = optim.pretrain_optimizer(cfg).init(params)
     return graphdef, TrainState(params, opt_state, stats, jnp.zeros((), jnp.int32), run_key)
 
 
