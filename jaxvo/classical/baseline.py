@@ -157,7 +157,7 @@ def run_baseline(seq, cfg: BaselineConfig, *, out_dir: str | os.PathLike, progre
     wall_s = time.perf_counter() - t_start
 
     metrics: dict = {
-        "sequence": seq.name, "kind": seq.kind, "method": METHOD, "frames": len(poses),
+        "sequence": seq.name, "kind": seq.kind, "gt_format": seq.gt_format, "method": METHOD, "frames": len(poses),
         "fps": len(poses) / max(wall_s, 1e-9), "wall_s": wall_s, "step_ms": 1e3 * float(np.median(step_s[1:] or [0.0])),
         "failed_frames": sum(failures.values()), "failures": failures,
         "tracks_mean": float(np.mean(n_tracks)) if n_tracks else 0.0,
@@ -170,7 +170,7 @@ def run_baseline(seq, cfg: BaselineConfig, *, out_dir: str | os.PathLike, progre
     if seq.gt_poses is not None:
         from jaxvo.eval.sequence import evaluate_sequence  # the protocol choice of `jaxvo adapt`
 
-        keys = ("rpe_trans_rmse",) if seq.kind == "tum" else ("t_err", "r_err")
+        keys = ("rpe_trans_rmse",) if seq.gt_format == "tum" else ("t_err", "r_err")
         try:
             result = evaluate_sequence(seq, np.stack(poses))
         except ValueError as e:  # e.g. every frame failed: a trajectory that never moves has no scale

@@ -227,7 +227,7 @@ def pictures(seq, out: Path, metrics: dict, *, title: str | None = None) -> str:
         from jaxvo.eval import Trajectory, read_kitti, read_tum
         from jaxvo.eval.plots import run_pictures
 
-        fmt = "tum" if seq.kind == "tum" else "kitti"
+        fmt = seq.gt_format
         est = read_tum(out / "poses_tum.txt") if fmt == "tum" else read_kitti(out / "poses_kitti.txt")
         gt = None
         if seq.gt_poses is not None:

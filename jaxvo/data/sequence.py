@@ -43,6 +43,8 @@ class Sequence:
         depth_files: one depth file per frame (None entries: no depth for that frame), or None.
         depth_scale: depth PNG units per metre (256 KITTI-style extra depth, 5000 TUM).
         meta: loader-specific extras (e.g. `T_cam0_cam` for KITTI, `depth_stamps` for TUM).
+        gt_format: how the ground truth is associated and scored: `"kitti"` (by frame index,
+            the KITTI devkit) or `"tum"` (stamped, TUM's RPE / ATE); declared by the loader.
     """
 
     name: str
@@ -57,6 +59,7 @@ class Sequence:
     depth_scale: float = 0.0
     reader: Callable[[int], np.ndarray] | None = dataclasses.field(default=None, repr=False)
     meta: dict = dataclasses.field(default_factory=dict, repr=False)
+    gt_format: str = "kitti"
 
     def __post_init__(self):
         object.__setattr__(self, "K", _frozen(np.asarray(self.K, np.float64)))

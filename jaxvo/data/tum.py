@@ -153,7 +153,8 @@ def open_tum(spec: str | os.PathLike, *, intrinsics=None, camera_name: str | Non
             depth_files[i], depth_stamps[i] = dfiles[j], ds[j]
         depth_files = tuple(depth_files)
     meta = {"intrinsics_from": source, "depth_stamps": depth_stamps, "trim": (int(sel[0]), int(sel[-1]) + 1)}
-    return Sequence(d.name, "tum", K, size, stamps[sel], gt, d, tuple(files[i] for i in sel), depth_files, DEPTH_SCALE, meta=meta)
+    return Sequence(d.name, "tum", K, size, stamps[sel], gt, d, tuple(files[i] for i in sel), depth_files, DEPTH_SCALE, meta=meta,
+                    gt_format="tum")
 
 
 def write_list(path: str | os.PathLike, what: str, stamps: np.ndarray, files: list[str], bag: str) -> None:

@@ -1,8 +1,8 @@
 """The benchmark protocol of a sequence, chosen from its declared ground-truth format.
 
-A TUM-layout sequence (stamped ground truth, `seq.kind == "tum"`) is scored by stamps with TUM's
-RPE/ATE; every other layout (KITTI, folders and videos with a KITTI pose file) by frame index
-with the KITTI devkit. Both with `scale` alignment: monocular estimates, as in the paper.
+A sequence whose loader declares stamped ground truth (`seq.gt_format == "tum"`: the TUM
+layout) is scored by stamps with TUM's RPE/ATE; every other (KITTI, folders and videos with a
+KITTI pose file) by frame index with the KITTI devkit. Both with `scale` alignment: monocular estimates, as in the paper.
 """
 
 from __future__ import annotations
@@ -29,6 +29,6 @@ def evaluate_sequence(seq, est: np.ndarray) -> dict:
     """`jaxvo.eval.evaluate` of the estimate `(T, 4, 4)` against `seq`'s ground truth, by the
     sequence's declared format (module doc)."""
     gt = np.asarray(seq.gt_poses, np.float64)
-    if seq.kind == "tum":
+    if seq.gt_format == "tum":
         return evaluate(Trajectory(gt, seq.stamps), Trajectory(est, seq.stamps), fmt="tum", align="scale")
     return evaluate(gt, est, fmt="kitti", align="scale", lengths=segment_lengths(gt))

@@ -181,7 +181,7 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
     compile_s = max(step_s[0] - steady, 0.0) if step_s else 0.0
     finite_losses = [x for x in host.losses if np.isfinite(x)]
     metrics: dict = {
-        "sequence": seq.name, "kind": seq.kind, "frames": len(poses), "windows": len(starts),
+        "sequence": seq.name, "kind": seq.kind, "gt_format": seq.gt_format, "frames": len(poses), "windows": len(starts),
         "online": online, "meta_grad": run["meta_grad"],
         "fps": len(poses) / max(wall_s - compile_s, 1e-9), "compile_s": compile_s, "wall_s": wall_s,
         "step_ms": 1e3 * float(steady), "nonfinite_skips": int(state.skips), "nonfinite_poses": host.bad_poses,

@@ -78,9 +78,14 @@ class Target:
         return open_synth(self.preset, self.seq, frames=self.frames, size=self.size, seed=0, progress=progress)
 
 
-def headline_keys(kind: str) -> tuple[str, ...]:
-    """The metrics a table reports for a sequence kind: KITTI t_err/r_err, TUM RPE (m/s)."""
-    return ("rpe_trans_rmse", "ate_rmse") if kind == "tum" else ("t_err", "r_err")
+def headline_keys(gt_format: str) -> tuple[str, ...]:
+    """The metrics a table reports for a ground-truth format: KITTI t_err/r_err, TUM RPE (m/s), ATE."""
+    return ("rpe_trans_rmse", "ate_rmse") if gt_format == "tum" else ("t_err", "r_err")
+
+
+def _gt_format(m: dict) -> str:
+    """A run's `gt_format` (runs written before the field: their sequence kind says it)."""
+    return m.get("gt_format", "tum" if m.get("kind") == "tum" else "kitti")
 
 
 class _Steps:
@@ -147,7 +152,7 @@ def run_rows(rows: Sequence[Row], targets: Sequence[Target], seeds: Sequence[int
                        "online": m.get("online", CLASSICAL), "meta_grad": m.get("meta_grad"), "fps": m["fps"],
                        "step_ms": m["step_ms"], "compile_s": m.get("compile_s", 0.0), "align": m.get("align"),
                        "protocol": m.get("protocol"), "dir": str(run_dir),
-                       **{k: m[k] for k in headline_keys(m["kind"]) if k in m}}
+                       "gt_format": _gt_format(m), **{k: m[k] for k in headline_keys(_gt_format(m)) if k in m}}
                 if m.get("depth", {}).get("abs_rel") is not None:
                     rec["abs_rel"] = m["depth"]["abs_rel"]
                 records.append(rec)
@@ -183,7 +188,7 @@ def _run_classical(row: Row, target: Target, seqs: dict, run_dir: Path, progress
 
 
 def _brief(rec: dict) -> str:
-    keys = headline_keys(rec["kind"]) + ("abs_rel",)
+    keys = headline_keys(_gt_format(rec)) + ("abs_rel",)
     vals = ", ".join(f"{k} {rec[k]:.3f}" for k in keys if rec.get(k) is not None)
     return f"{vals}, {rec['fps']:.1f} fps"
 
@@ -210,7 +215,7 @@ def summarise(rows: Sequence[Row], records: Sequence[dict]) -> list[dict]:
         for target in dict.fromkeys(r["target"] for r in mine):
             rs = [r for r in mine if r["target"] == target]
             depth = ("abs_rel",) if any("abs_rel" in r for r in records if r["target"] == target) else ()
-            cells[target] = {k: mean_spread(r.get(k) for r in rs) for k in headline_keys(rs[0]["kind"]) + depth + ("fps",)}
+            cells[target] = {k: mean_spread(r.get(k) for r in rs) for k in headline_keys(_gt_format(rs[0])) + depth + ("fps",)}
             cells[target]["seeds"] = sorted(r["seed"] for r in rs)
         out.append({"label": row.label, "online": row.online, "columns": dict(row.columns),
                     "first_order": row.first_order, "overrides": list(row.overrides), "targets": cells})
@@ -311,7 +316,7 @@ def plot_rows(path, rows: Sequence[Row], records: Sequence[dict], target: Target
 
     seq = target.open()
     gt = np.asarray(seq.gt_poses, np.float64)
-    fmt = "tum" if seq.kind == "tum" else "kitti"
+    fmt = seq.gt_format
     ests, results = {}, {}
     for row in rows:
         rec = next((r for r in records if r["label"] == row.label and r["seed"] == seed and r["target"] == target.name), None)

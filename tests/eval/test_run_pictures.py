@@ -133,7 +133,7 @@ def test_command_pictures_on_a_kitti_run(kitti_sub, tmp_path):
 
     gt, est = kitti_sub
     out = _run_dir(tmp_path, est, 0.5 * np.arange(len(est)))
-    seq = SimpleNamespace(kind="kitti", gt_poses=gt, stamps=0.5 * np.arange(len(gt)))
+    seq = SimpleNamespace(kind="kitti", gt_format="kitti", gt_poses=gt, stamps=0.5 * np.arange(len(gt)))
     metrics = {"eval": evaluate(gt, est, fmt="kitti", align="scale")}
     line = pictures(seq, out, metrics, title="00: jaxvo adapt, online meta")
     assert line == f"pictures : {out / TRAJECTORY_PNG}, {out / ERRORS_PNG}"
@@ -146,7 +146,7 @@ def test_command_pictures_on_a_tum_run_by_stamp(tum_sub, tmp_path):
     gt, est = tum_sub
     # The run's ground truth is at the image stamps: the nearest mocap pose of each.
     idx = np.searchsorted(gt.stamps, est.stamps).clip(0, len(gt.stamps) - 1)
-    seq = SimpleNamespace(kind="tum", gt_poses=gt.poses[idx], stamps=est.stamps)
+    seq = SimpleNamespace(kind="tum", gt_format="tum", gt_poses=gt.poses[idx], stamps=est.stamps)
     out = _run_dir(tmp_path, est.poses, est.stamps)
     line = pictures(seq, out, {})  # no "eval": evaluated from the files
     assert line.endswith(f"{out / ERRORS_PNG}")
@@ -158,7 +158,7 @@ def test_command_pictures_without_ground_truth_says_so(kitti_sub, tmp_path):
 
     est = kitti_sub[1]
     out = _run_dir(tmp_path, est, np.arange(len(est), dtype=float))
-    line = pictures(SimpleNamespace(kind="video", gt_poses=None, stamps=None), out, {})
+    line = pictures(SimpleNamespace(kind="video", gt_format="kitti", gt_poses=None, stamps=None), out, {})
     assert line == (f"pictures : {out / TRAJECTORY_PNG} (no ground truth: the estimate alone, "
                     "errors.png not drawn)")
     assert not (out / ERRORS_PNG).exists()
@@ -171,7 +171,7 @@ def test_command_pictures_failure_warns_and_keeps_the_results(kitti_sub, tmp_pat
     out = _run_dir(tmp_path, est, np.arange(len(est), dtype=float))
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     (out / "poses_kitti.txt").rename(out / "moved.txt")  # the picture step cannot read it
-    line = pictures(SimpleNamespace(kind="kitti", gt_poses=gt, stamps=None), out, {})
+    line = pictures(SimpleNamespace(kind="kitti", gt_format="kitti", gt_poses=gt, stamps=None), out, {})
     assert line == "pictures : not drawn (see the warning)"
     err = capsys.readouterr().err
     assert err.startswith("warning: pictures not drawn (") and "metrics.json are written" in err
