@@ -111,14 +111,23 @@ def run(args: argparse.Namespace) -> int:
 
         metrics["depth"] = depth.finish(seq, metrics, out)
         write_atomic(out / "metrics.json", to_json(metrics) + "\n")
-    pictures_line = pictures(seq, out, metrics, title=f"{seq.name}: jaxvo adapt, online {online}")
-    if args.json:
-        print(to_json(metrics))
-        print(pictures_line, file=sys.stderr)
-    else:
-        print(_summary(metrics, out))
-        print(pictures_line)
+    report(seq, out, metrics, _summary(metrics, out), title=f"{seq.name}: jaxvo adapt, online {online}",
+           as_json=args.json)
     return 0
+
+
+def report(seq, out: Path, metrics: dict, summary: str, *, title: str, as_json: bool) -> None:
+    """Prints a finished run (`jaxvo adapt`, `jaxvo baseline`): its metrics as JSON on stdout
+    (`--json`) or the summary lines, then the line naming the pictures drawn (stderr with JSON)."""
+    from jaxvo.eval import to_json
+
+    line = pictures(seq, out, metrics, title=title)
+    if as_json:
+        print(to_json(metrics))
+        print(line, file=sys.stderr)
+    else:
+        print(summary)
+        print(line)
 
 
 class DepthWriter:

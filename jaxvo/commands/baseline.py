@@ -8,10 +8,9 @@ sequence has ground truth (its evaluation is `jaxvo adapt`'s, in `jaxvo.meta.onl
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
-from jaxvo.commands.adapt import _intrinsics, pictures  # argparse/re only: `--help` stays fast
+from jaxvo.commands.adapt import _intrinsics, report  # argparse/re only: `--help` stays fast
 
 ESTIMATORS = ("magsac", "ransac", "lmeds")  # jaxvo.classical.two_view.ESTIMATORS' keys
 
@@ -73,7 +72,6 @@ def run(args: argparse.Namespace) -> int:
 
     from jaxvo.classical import BaselineConfig, TrackConfig, run_baseline
     from jaxvo.data import open_sequence
-    from jaxvo.eval import to_json
 
     if args.features < 8:
         raise ValueError(f"--features {args.features}: at least 8")
@@ -87,13 +85,8 @@ def run(args: argparse.Namespace) -> int:
                         camera=args.camera)
     out = args.out or Path("out/baseline") / seq.name
     metrics = run_baseline(seq, cfg, out_dir=out, progress=not args.no_progress)
-    pictures_line = pictures(seq, out, metrics, title=f"{seq.name}: jaxvo baseline ({args.estimator})")
-    if args.json:
-        print(to_json(metrics))
-        print(pictures_line, file=sys.stderr)
-    else:
-        print(_summary(metrics, out))
-        print(pictures_line)
+    report(seq, out, metrics, _summary(metrics, out), title=f"{seq.name}: jaxvo baseline ({args.estimator})",
+           as_json=args.json)
     return 0
 
 
