@@ -117,15 +117,21 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
     stamps = np.asarray(seq.stamps, np.float64)
     last_rel = np.asarray(host.last_rel, np.float64)
 
-    def emit(rel: np.ndarray, frames: np.ndarray, writer) -> None:
+    def emit(rel: np.ndarray, out: dict, indices: np.ndarray, pairs: int, writer, *, first: bool = False) -> None:
+        """The newest `pairs` relative poses of a window (frames `indices`) onto the trajectory
+        and the pose files, and their frames' depths to `depth_sink` (frame 0's too when `first`)."""
         nonlocal last_rel
-        for T, i in zip(rel, frames):
+        for T, i in zip(rel[-pairs:], indices[-pairs:]):
             if not np.all(np.isfinite(T)):
                 T = last_rel
                 host.bad_poses += 1
             last_rel = T
             poses.append(poses[-1] @ T)
             writer.write(poses[-1], stamps[i])
+        if depth_sink is not None:
+            depth = np.asarray(out["depth"])
+            for j in range(len(indices) - pairs - int(first), len(indices)):
+                depth_sink(int(indices[j]), depth[j])
 
     t_start = time.perf_counter()
     windows = stream_windows(seq, n, size=size, stride=stride, start=int(starts[host.windows])) \
@@ -147,11 +153,7 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
                 host.update_norms.append(float(out["update_norm"]))
                 host.inner_norms.append(float(out["inner_norm"]))
                 host.drifts.append(float(out["align_drift"]))
-                emit(rel if k == 0 else rel[-stride:], win["indices"][1:] if k == 0 else win["indices"][-stride:], writer)
-                if depth_sink is not None:
-                    depth = np.asarray(out["depth"])
-                    for j in (range(n) if k == 0 else range(n - stride, n)):
-                        depth_sink(int(win["indices"][j]), depth[j])
+                emit(rel, out, win["indices"], n - 1 if k == 0 else stride, writer, first=k == 0)
                 host.windows, host.poses, host.last_rel = k + 1, len(poses), last_rel.tolist()
                 ckpts.maybe_save(state, dataclasses.replace(host, wall_s=host.wall_s + time.perf_counter() - t_start))
                 bar.update(1)
@@ -167,11 +169,7 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
                 rel = np.asarray(out["T_prev_cur"], np.float64)
                 host.step_s.append(time.perf_counter() - t0)
                 left = seq.num_frames - 1 - last_end
-                emit(rel[-left:], tail["indices"][-left:], writer)
-                if depth_sink is not None:
-                    depth = np.asarray(out["depth"])
-                    for j in range(n - left, n):
-                        depth_sink(int(tail["indices"][j]), depth[j])
+                emit(rel, out, tail["indices"], left, writer)
     finally:
         ckpts.close()
     wall_s = host.wall_s + time.perf_counter() - t_start
