@@ -168,16 +168,15 @@ def run_baseline(seq, cfg: BaselineConfig, *, out_dir: str | os.PathLike, progre
         "min_flow_px": cfg.min_flow_px, "max_depth": cfg.max_depth, "opencv": cv2.__version__, **(info or {}),
     }
     if seq.gt_poses is not None:
-        from jaxvo.eval.sequence import evaluate_sequence  # the protocol choice of `jaxvo adapt`
+        from jaxvo.eval.sequence import evaluate_sequence, headline, headline_keys  # as `jaxvo adapt`
 
-        keys = ("rpe_trans_rmse",) if seq.gt_format == "tum" else ("t_err", "r_err")
         try:
             result = evaluate_sequence(seq, np.stack(poses))
         except ValueError as e:  # e.g. every frame failed: a trajectory that never moves has no scale
-            metrics.update({k: float("nan") for k in keys + ("ate_rmse",)}, align=None, protocol=None,
-                           eval_error=str(e))
+            keys = dict.fromkeys(headline_keys(seq.gt_format) + ("ate_rmse",))
+            metrics.update({k: float("nan") for k in keys}, align=None, protocol=None, eval_error=str(e))
         else:
-            metrics.update({k: result[k] for k in keys + ("ate_rmse", "align", "protocol")})
+            metrics.update(headline(result))
             metrics["eval"] = result
     (out_dir / "metrics.json").write_text(to_json(metrics) + "\n")
     return metrics

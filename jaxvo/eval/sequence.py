@@ -25,6 +25,19 @@ def segment_lengths(gt: np.ndarray) -> tuple[float, ...] | None:
     return tuple(float(x) for x in np.round([path / 4, path / 2], 2) if x > 0) or None
 
 
+def headline_keys(gt_format: str) -> tuple[str, ...]:
+    """The metrics a run and a table lead with for a ground-truth format: KITTI t_err / r_err,
+    TUM RPE (m/s) and ATE (m)."""
+    return ("rpe_trans_rmse", "ate_rmse") if gt_format == "tum" else ("t_err", "r_err")
+
+
+def headline(result: dict) -> dict:
+    """What a run's metrics.json carries from `evaluate_sequence`'s result besides the whole of
+    it: the headline metrics of its format, the ATE, the alignment and the protocol."""
+    keys = dict.fromkeys(headline_keys(result["format"]) + ("ate_rmse", "align", "protocol"))
+    return {k: result[k] for k in keys}
+
+
 def evaluate_sequence(seq, est: np.ndarray) -> dict:
     """`jaxvo.eval.evaluate` of the estimate `(T, 4, 4)` against `seq`'s ground truth, by the
     sequence's declared format (module doc)."""

@@ -195,11 +195,10 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
     if cfg.meta.align == "window":
         metrics.update(align_drift=host.drifts, align_drift_median=float(np.median(host.drifts)))
     if seq.gt_poses is not None:
-        from jaxvo.eval.sequence import evaluate_sequence
+        from jaxvo.eval.sequence import evaluate_sequence, headline
 
         result = evaluate_sequence(seq, np.stack(poses))
-        keys = ("t_err", "r_err") if result["format"] == "kitti" else ("rpe_trans_rmse",)
-        metrics.update({k: result[k] for k in keys + ("ate_rmse", "align", "protocol")})
+        metrics.update(headline(result))
         metrics["eval"] = result
     from jaxvo.atomic import write_atomic
 

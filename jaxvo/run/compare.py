@@ -23,6 +23,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from jaxvo.eval.sequence import headline_keys
 from jaxvo.runtime import machine
 
 
@@ -76,11 +77,6 @@ class Target:
         from jaxvo.data.synth import open_synth
 
         return open_synth(self.preset, self.seq, frames=self.frames, size=self.size, seed=0, progress=progress)
-
-
-def headline_keys(gt_format: str) -> tuple[str, ...]:
-    """The metrics a table reports for a ground-truth format: KITTI t_err/r_err, TUM RPE (m/s), ATE."""
-    return ("rpe_trans_rmse", "ate_rmse") if gt_format == "tum" else ("t_err", "r_err")
 
 
 def _gt_format(m: dict) -> str:
