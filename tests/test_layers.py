@@ -78,6 +78,8 @@ def test_no_import_circles():
     ("jaxvo.run.adapt", ("jaxvo.train",)),
     ("jaxvo.commands.adapt", ("jaxvo.train",)),
     ("jaxvo.eval", ("jaxvo.train", "jaxvo.run", "jaxvo.meta", "jaxvo.nets", "jax")),
+    # The statistics algebra of section 4.3 is plain JAX; AlignedNorm is its one Flax layer.
+    ("jaxvo.nets.statistics", ("flax", "jaxvo")),
 ])
 def test_layer_imports(layer, forbidden):
     bad = [(m, d) for m in _under(MODULES, layer) for d in sorted(GRAPH[m])

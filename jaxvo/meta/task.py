@@ -53,7 +53,7 @@ class StreamState(NamedTuple):
 
 def initial_state(source_stats: dict, cfg: Config, batch: int) -> StreamState:
     """Stream state at its start: `F_0 = F_s` (Eq. 5) and a zero ConvLSTM state."""
-    from jaxvo.nets.feature_align import stream_stats
+    from jaxvo.nets.statistics import stream_stats
 
     return StreamState(stream_stats(source_stats, batch), model.init_carry(cfg.model, batch))
 

@@ -8,7 +8,7 @@ from flax import nnx
 from jaxvo.config import ModelConfig
 from jaxvo.nets.conv_lstm import LSTMState
 from jaxvo.nets.encoders import encoder_class
-from jaxvo.nets.feature_align import StatsTape
+from jaxvo.nets.statistics import Alignment
 from jaxvo.nets.unet import Decoder
 
 IMAGE_MEAN, IMAGE_STD = 0.45, 0.225  # input standardisation of [0, 1] images
@@ -24,9 +24,10 @@ class DepthNet(nnx.Module):
         self.decoder = Decoder(cfg.depth_channels, "depth", num_scales=cfg.num_scales, out_channels=1, **kw)
         self.disp_min, self.disp_max = 1.0 / cfg.max_depth, 1.0 / cfg.min_depth
 
-    def __call__(self, frames: jax.Array, tape: StatsTape, state: LSTMState | None):
-        """Returns (`disp`, `depth`) lists over scales, finest first, `(B, N, H_s, W_s, 1)`, and state."""
-        skips, state = self.encoder((frames - IMAGE_MEAN) / IMAGE_STD, tape, state)
-        sig = self.decoder(skips, frames.shape[2:4], tape)
+    def __call__(self, frames: jax.Array, ctx: Alignment, state: LSTMState | None):
+        """Returns (`disp`, `depth`) lists over scales, finest first, `(B, N, H_s, W_s, 1)`, the
+        ConvLSTM state and the layers' statistics."""
+        skips, state, enc_stats = self.encoder((frames - IMAGE_MEAN) / IMAGE_STD, ctx, state)
+        sig, dec_stats = self.decoder(skips, frames.shape[2:4], ctx)
         disp = [self.disp_min + (self.disp_max - self.disp_min) * s for s in sig]
-        return disp, [1.0 / d for d in disp], state
+        return disp, [1.0 / d for d in disp], state, enc_stats | dec_stats

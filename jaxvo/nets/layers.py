@@ -11,7 +11,10 @@ import jax
 import jax.numpy as jnp
 from flax import nnx
 
-from jaxvo.nets.feature_align import AlignedNorm, StatsTape
+from jaxvo.nets.feature_align import AlignedNorm
+from jaxvo.nets.statistics import Alignment, LayerStats
+
+Collected = dict[str, LayerStats]  # the statistics a block returns, by layer name
 
 
 def fold(x: jax.Array) -> jax.Array:
@@ -31,9 +34,9 @@ class ConvNorm(nnx.Module):
         self.conv = nnx.Conv(cin, cout, (kernel, kernel), (stride, stride), padding="SAME", rngs=rngs)
         self.norm = AlignedNorm(cout, name, eps=eps)
 
-    def __call__(self, x: jax.Array, tape: StatsTape) -> jax.Array:
-        y = unfold(self.conv(fold(x)), x.shape[1])
-        return jax.nn.relu(self.norm(y, tape))
+    def __call__(self, x: jax.Array, ctx: Alignment) -> tuple[jax.Array, Collected]:
+        y, stats = self.norm(unfold(self.conv(fold(x)), x.shape[1]), ctx)
+        return jax.nn.relu(y), stats
 
 
 class DenseNorm(nnx.Module):
@@ -43,8 +46,9 @@ class DenseNorm(nnx.Module):
         self.dense = nnx.Linear(cin, cout, rngs=rngs)
         self.norm = AlignedNorm(cout, name, eps=eps)
 
-    def __call__(self, x: jax.Array, tape: StatsTape) -> jax.Array:
-        return jax.nn.relu(self.norm(self.dense(x), tape))
+    def __call__(self, x: jax.Array, ctx: Alignment) -> tuple[jax.Array, Collected]:
+        y, stats = self.norm(self.dense(x), ctx)
+        return jax.nn.relu(y), stats
 
 
 class ConvHead(nnx.Module):

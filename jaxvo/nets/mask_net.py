@@ -11,7 +11,8 @@ from flax import nnx
 
 from jaxvo.config import ModelConfig
 from jaxvo.nets.encoders import encoder_class
-from jaxvo.nets.feature_align import StatsTape
+from jaxvo.nets.layers import Collected
+from jaxvo.nets.statistics import Alignment
 from jaxvo.nets.unet import Decoder
 
 
@@ -22,7 +23,8 @@ class MaskNet(nnx.Module):
                                lstm_kernel=cfg.lstm_kernel, use_lstm=False, **kw)
         self.decoder = Decoder(cfg.mask_channels, "mask", num_scales=cfg.num_scales, out_channels=1, **kw)
 
-    def __call__(self, x: jax.Array, tape: StatsTape) -> list[jax.Array]:
-        """`(B, N-1, H, W, 9)` -> masks in (0, 1), finest first, `(B, N-1, H_s, W_s, 1)`."""
-        skips, _ = self.encoder(x, tape, None)
-        return self.decoder(skips, x.shape[2:4], tape)
+    def __call__(self, x: jax.Array, ctx: Alignment) -> tuple[list[jax.Array], Collected]:
+        """`(B, N-1, H, W, 9)` -> masks in (0, 1), finest first, `(B, N-1, H_s, W_s, 1)`, and statistics."""
+        skips, _, enc_stats = self.encoder(x, ctx, None)
+        masks, dec_stats = self.decoder(skips, x.shape[2:4], ctx)
+        return masks, enc_stats | dec_stats

@@ -20,13 +20,14 @@ import jax.numpy as jnp
 from flax import nnx
 
 from jaxvo.config import ModelConfig
-from jaxvo.nets import feature_align
+from jaxvo.nets import statistics
 from jaxvo.nets.conv_lstm import zeros_state
 from jaxvo.nets.depth_net import DepthNet
 from jaxvo.nets.encoders import encoder_class
-from jaxvo.nets.feature_align import AlignedNorm, FeatureStats, StatsTape
+from jaxvo.nets.feature_align import AlignedNorm
 from jaxvo.nets.mask_net import MaskNet
 from jaxvo.nets.pose_net import PoseNet
+from jaxvo.nets.statistics import Alignment, FeatureStats
 
 Params = dict[str, Any]
 Stats = dict[str, FeatureStats]
@@ -59,7 +60,7 @@ def init(key: jax.Array, cfg: ModelConfig) -> tuple[nnx.GraphDef, Params, Stats]
     model = VONet(cfg, rngs=nnx.Rngs(params=key))
     graphdef, state = nnx.split(model, nnx.Param)
     names = [node.name for _, node in nnx.iter_graph(model) if isinstance(node, AlignedNorm)]
-    return graphdef, nnx.to_pure_dict(state), feature_align.default_stats(names)
+    return graphdef, nnx.to_pure_dict(state), statistics.default_stats(names)
 
 
 def init_carry(cfg: ModelConfig, batch: int) -> dict:
@@ -87,7 +88,7 @@ def apply(graphdef, params: Params, stats: Stats, frames: jax.Array, carry: dict
         beta: feature-alignment rate; 1.0 is plain LayerNorm (training on the source domain).
         carry_index: frame (and pair) after which statistics and carry are handed to the next
             window: `stride - 1` for windows `stride` frames apart (statistics: `align="frame"` only).
-        align: `"window"` (one Eq. 6 update per window) or `"frame"` (feature_align.py).
+        align: `"window"` (one Eq. 6 update per window) or `"frame"` (statistics.py).
 
     Returns:
         `(outputs, stats, carry)`. outputs: `disp` and `depth` lists over scales (finest first)
@@ -96,12 +97,13 @@ def apply(graphdef, params: Params, stats: Stats, frames: jax.Array, carry: dict
     """
     chex.assert_rank(frames, 5)
     model = nnx.merge(graphdef, params)
-    tape = StatsTape(stats, beta, carry_index, align)
-    disp, depth, depth_state = model.depth(frames, tape, carry.get("depth"))
-    pose, pose_state = model.pose(frames, disp[0], tape, carry.get("pose"))
+    ctx = Alignment(stats, beta, carry_index, statistics.check_unit(align))
+    disp, depth, depth_state, depth_stats = model.depth(frames, ctx, carry.get("depth"))
+    pose, pose_state, pose_stats = model.pose(frames, disp[0], ctx, carry.get("pose"))
     new_carry = {"depth": depth_state, "pose": pose_state} if carry else {}
-    outputs = {"disp": disp, "depth": depth, "pose": pose, "observed": tape.observed}
-    return outputs, {**stats, **tape.stats_out}, new_carry
+    carried, observed = _split(depth_stats | pose_stats)
+    outputs = {"disp": disp, "depth": depth, "pose": pose, "observed": observed}
+    return outputs, {**stats, **carried}, new_carry
 
 
 def apply_mask(graphdef, params: Params, stats: Stats, inputs: jax.Array, *, beta, carry_index: int = 0,
@@ -109,9 +111,15 @@ def apply_mask(graphdef, params: Params, stats: Stats, inputs: jax.Array, *, bet
     """MaskNet on `(B, N - 1, H, W, 9)` residual inputs -> (`{'mask': [...], 'observed': ...}`, stats)."""
     chex.assert_rank(inputs, 5)
     model = nnx.merge(graphdef, params)
-    tape = StatsTape(stats, beta, carry_index, align)
-    masks = model.mask(inputs, tape)
-    return {"mask": masks, "observed": tape.observed}, {**stats, **tape.stats_out}
+    ctx = Alignment(stats, beta, carry_index, statistics.check_unit(align))
+    masks, mask_stats = model.mask(inputs, ctx)
+    carried, observed = _split(mask_stats)
+    return {"mask": masks, "observed": observed}, {**stats, **carried}
+
+
+def _split(collected: dict) -> tuple[Stats, Stats]:
+    """`{layer: LayerStats}` -> (`{layer: carried F_i}`, `{layer: observed F_hat}`)."""
+    return ({k: v.carried for k, v in collected.items()}, {k: v.observed for k, v in collected.items()})
 
 
 def num_params(params: Params, prefix: str | None = None) -> int:

@@ -17,8 +17,8 @@ from jaxvo.config import ModelConfig
 from jaxvo.nets.conv_lstm import LSTMState
 from jaxvo.nets.depth_net import IMAGE_MEAN, IMAGE_STD
 from jaxvo.nets.encoders import encoder_class
-from jaxvo.nets.feature_align import StatsTape
-from jaxvo.nets.layers import ConvNorm, DenseNorm
+from jaxvo.nets.layers import Collected, ConvNorm, DenseNorm
+from jaxvo.nets.statistics import Alignment
 
 
 class _Branch(nnx.Module):
@@ -29,9 +29,10 @@ class _Branch(nnx.Module):
         self.fc = DenseNorm(cin, hidden, f"{name}.fc", eps=eps, rngs=rngs)
         self.out = nnx.Linear(hidden, 3, rngs=rngs)
 
-    def __call__(self, x: jax.Array, tape: StatsTape) -> jax.Array:
-        pooled = jnp.mean(self.conv(x, tape), axis=(2, 3))  # (B, N-1, C)
-        return self.out(self.fc(pooled, tape))
+    def __call__(self, x: jax.Array, ctx: Alignment) -> tuple[jax.Array, Collected]:
+        y, conv_stats = self.conv(x, ctx)
+        hidden, fc_stats = self.fc(jnp.mean(y, axis=(2, 3)), ctx)  # pooled (B, N-1, C)
+        return self.out(hidden), conv_stats | fc_stats
 
 
 class PoseNet(nnx.Module):
@@ -44,23 +45,24 @@ class PoseNet(nnx.Module):
         self.translation = _Branch(c, cfg.pose_hidden, "pose.trans", **kw)
         self.scale = cfg.pose_scale
 
-    def __call__(self, frames: jax.Array, disp: jax.Array, tape: StatsTape, state: LSTMState | None):
+    def __call__(self, frames: jax.Array, disp: jax.Array, ctx: Alignment, state: LSTMState | None):
         """Relative poses of consecutive frames.
 
         Args:
             frames: `(B, N, H, W, 3)` images in [0, 1].
             disp: `(B, N, H, W, 1)` predicted disparity at full resolution.
-            tape: statistics tape (pairs are the time axis: N - 1 steps).
+            ctx: the pass's statistics (pairs are the time axis: N - 1 steps).
             state: ConvLSTM state before the first pair.
 
         Returns:
             `(B, N - 1, 6)` pose vectors `(rx, ry, rz, tx, ty, tz)` of `T_prev_cur` for pairs
-            `(t - 1, t)`, t = 1 .. N - 1, and the carried ConvLSTM state.
+            `(t - 1, t)`, t = 1 .. N - 1, the carried ConvLSTM state and the layers' statistics.
         """
         images = (frames - IMAGE_MEAN) / IMAGE_STD
         nd = disp / jnp.mean(disp, axis=(2, 3, 4), keepdims=True)
         x = jnp.concatenate([images[:, :-1], images[:, 1:], nd[:, :-1], nd[:, 1:]], axis=-1)
-        skips, state = self.encoder(x, tape, state)
-        feat = skips[-1]
-        vec = jnp.concatenate([self.rotation(feat, tape), self.translation(feat, tape)], axis=-1)
-        return self.scale * vec, state
+        skips, state, stats = self.encoder(x, ctx, state)
+        rot, rot_stats = self.rotation(skips[-1], ctx)
+        trans, trans_stats = self.translation(skips[-1], ctx)
+        vec = jnp.concatenate([rot, trans], axis=-1)
+        return self.scale * vec, state, stats | rot_stats | trans_stats

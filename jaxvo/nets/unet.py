@@ -7,8 +7,8 @@ import jax
 import jax.numpy as jnp
 from flax import nnx
 
-from jaxvo.nets.feature_align import StatsTape
-from jaxvo.nets.layers import ConvHead, ConvNorm, upsample_to
+from jaxvo.nets.layers import Collected, ConvHead, ConvNorm, upsample_to
+from jaxvo.nets.statistics import Alignment
 
 
 class Decoder(nnx.Module):
@@ -29,15 +29,18 @@ class Decoder(nnx.Module):
         self.ups, self.iconvs, self.heads = nnx.Dict(ups), nnx.Dict(iconvs), nnx.Dict(heads)
         self.levels, self.num_scales = levels, num_scales
 
-    def __call__(self, skips, size, tape: StatsTape) -> list[jax.Array]:
-        """Per-level encoder features and the input `(H, W)` -> sigmoid maps, finest scale first."""
+    def __call__(self, skips, size, ctx: Alignment) -> tuple[list[jax.Array], Collected]:
+        """Per-level encoder features and the input `(H, W)` -> sigmoid maps, finest scale first,
+        and the statistics of the decoder's layers."""
         sizes = [size] + [s.shape[2:4] for s in skips[:-1]]  # target (h, w) of decoder level j
-        x, outs = skips[-1], {}
+        x, outs, stats = skips[-1], {}, {}
         for j in reversed(range(self.levels)):
-            x = self.ups[str(j)](upsample_to(x, *sizes[j]), tape)
+            x, s = self.ups[str(j)](upsample_to(x, *sizes[j]), ctx)
+            stats |= s
             if j > 0:
                 x = jnp.concatenate([x, skips[j - 1]], axis=-1)
-            x = self.iconvs[str(j)](x, tape)
+            x, s = self.iconvs[str(j)](x, ctx)
+            stats |= s
             if j < self.num_scales:
                 outs[j] = jax.nn.sigmoid(self.heads[str(j)](x))
-        return [outs[s] for s in range(self.num_scales)]
+        return [outs[s] for s in range(self.num_scales)], stats

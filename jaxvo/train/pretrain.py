@@ -27,7 +27,7 @@ import optax
 from jaxvo import data, records
 from jaxvo.config import Config, train_stride
 from jaxvo.meta import Task, initial_state, meta_value_and_grad, naive_value_and_grad
-from jaxvo.nets.feature_align import update_source
+from jaxvo.nets.statistics import update_source
 from jaxvo.train import checkpoint, optim, parallel
 from jaxvo.train import state as state_lib
 from jaxvo.train.logging import Progress

@@ -12,6 +12,7 @@ from flax import nnx
 from jaxvo import config
 from jaxvo.nets import feature_align as fa
 from jaxvo.nets import model
+from jaxvo.nets import statistics as st
 from jaxvo.nets.conv_lstm import ConvLSTM, zeros_state
 
 CFG = config.tiny().model
@@ -28,7 +29,7 @@ def net():
 
 def test_output_shapes_and_ranges(net):
     _, params, stats, frames, run = net
-    out, new_stats, carry = run(params, fa.stream_stats(stats, B), frames, model.init_carry(CFG, B), beta=0.5)
+    out, new_stats, carry = run(params, st.stream_stats(stats, B), frames, model.init_carry(CFG, B), beta=0.5)
     n, h, w = CFG.window, CFG.height, CFG.width
     assert len(out["depth"]) == CFG.num_scales
     for s, (d, disp) in enumerate(zip(out["depth"], out["disp"])):
@@ -44,7 +45,7 @@ def test_output_shapes_and_ranges(net):
 def test_apply_is_pure_same_inputs_same_outputs(net):
     _, params, stats, frames, run = net
     before = jax.tree.map(np.asarray, params)
-    s0, c0 = fa.stream_stats(stats, B), model.init_carry(CFG, B)
+    s0, c0 = st.stream_stats(stats, B), model.init_carry(CFG, B)
     a = run(params, s0, frames, c0, beta=0.5)
     b = run(params, s0, frames, c0, beta=0.5)
     chex_equal = jax.tree.map(lambda x, y: np.array_equal(np.asarray(x), np.asarray(y)), a, b)
@@ -54,7 +55,7 @@ def test_apply_is_pure_same_inputs_same_outputs(net):
 
 def test_carry_and_stats_change_the_prediction(net):
     _, params, stats, frames, run = net
-    s0, c0 = fa.stream_stats(stats, B), model.init_carry(CFG, B)
+    s0, c0 = st.stream_stats(stats, B), model.init_carry(CFG, B)
     out0, s1, c1 = run(params, s0, frames, c0, beta=0.5)
     out_carry, _, _ = run(params, s0, frames, c1, beta=0.5)
     out_stats, _, _ = run(params, s1, frames, c0, beta=0.5)
@@ -83,42 +84,42 @@ def _norm_case():
     norm = fa.AlignedNorm(3, "n")
     norm.scale[...] = jnp.array([1.0, 2.0, 0.5])
     norm.bias[...] = jnp.array([0.0, 1.0, -1.0])
-    prev = fa.FeatureStats(jnp.array([0.5, -1.0]), jnp.array([2.0, 0.3]))
+    prev = st.FeatureStats(jnp.array([0.5, -1.0]), jnp.array([2.0, 0.3]))
     return x, norm, prev
 
 
 def test_feature_alignment_beta_one_is_plain_layer_norm_per_frame():
     x, norm, prev = _norm_case()
-    tape = fa.StatsTape({"n": prev}, 1.0, 1, "frame")
-    y = norm(x, tape)
+    ctx = st.Alignment({"n": prev}, 1.0, 1, "frame")
+    y, out = norm(x, ctx)
     mu = x.mean(axis=(2, 3, 4), keepdims=True)
     var = x.var(axis=(2, 3, 4), keepdims=True)
     expected = (x - mu) / jnp.sqrt(var + 1e-5) * norm.scale[...] + norm.bias[...]
     np.testing.assert_allclose(y, expected, atol=1e-5)
-    np.testing.assert_allclose(tape.stats_out["n"].mean, mu[:, 1, 0, 0, 0], atol=1e-5)
+    np.testing.assert_allclose(out["n"].carried.mean, mu[:, 1, 0, 0, 0], atol=1e-5)
 
 
 @pytest.mark.parametrize("unit", ["frame", "window"])
 def test_feature_alignment_beta_zero_keeps_source_statistics(unit):
     x, norm, prev = _norm_case()
-    tape = fa.StatsTape({"n": prev}, 0.0, 2, unit)
-    y = norm(x, tape)
+    ctx = st.Alignment({"n": prev}, 0.0, 2, unit)
+    y, out = norm(x, ctx)
     expand = (slice(None), None, None, None, None)
     expected = (x - prev.mean[expand]) / jnp.sqrt(prev.var[expand] + 1e-5) * norm.scale[...] + norm.bias[...]
     np.testing.assert_allclose(y, expected, atol=1e-5)
-    np.testing.assert_allclose(tape.stats_out["n"].mean, prev.mean)
-    np.testing.assert_allclose(tape.stats_out["n"].var, prev.var)
+    np.testing.assert_allclose(out["n"].carried.mean, prev.mean)
+    np.testing.assert_allclose(out["n"].carried.var, prev.var)
 
 
 def test_feature_alignment_beta_one_is_layer_norm_over_the_window():
     x, norm, prev = _norm_case()
-    tape = fa.StatsTape({"n": prev}, 1.0, 1, "window")
-    y = norm(x, tape)
+    ctx = st.Alignment({"n": prev}, 1.0, 1, "window")
+    y, out = norm(x, ctx)
     mu = x.mean(axis=(1, 2, 3, 4), keepdims=True)  # one F_hat_i per window D_i
     var = x.var(axis=(1, 2, 3, 4), keepdims=True)
     expected = (x - mu) / jnp.sqrt(var + 1e-5) * norm.scale[...] + norm.bias[...]
     np.testing.assert_allclose(y, expected, atol=1e-5)
-    np.testing.assert_allclose(tape.stats_out["n"].mean, mu[:, 0, 0, 0, 0], atol=1e-5)
+    np.testing.assert_allclose(out["n"].carried.mean, mu[:, 0, 0, 0, 0], atol=1e-5)
 
 
 def test_per_window_alignment_over_two_windows_by_hand():
@@ -127,12 +128,12 @@ def test_per_window_alignment_over_two_windows_by_hand():
     x, norm, prev = _norm_case()
     x2 = 1.0 - 0.5 * x[:, ::-1]  # a second window with other statistics
     beta, eps = 0.5, 1e-5
-    f_s = fa.FeatureStats(np.array([0.5, -1.0]), np.array([2.0, 0.3]))
+    f_s = st.FeatureStats(np.array([0.5, -1.0]), np.array([2.0, 0.3]))
     state = prev
     m, v = f_s.mean, f_s.var
     for win in (x, x2):
-        tape = fa.StatsTape({"n": state}, beta, 0, "window")
-        y = norm(win, tape)
+        ctx = st.Alignment({"n": state}, beta, 0, "window")
+        y, out = norm(win, ctx)
         xn = np.asarray(win, np.float64)
         m_hat = xn.reshape(2, -1).mean(1)
         v_hat = ((xn.reshape(2, -1) - m_hat[:, None]) ** 2).mean(1)
@@ -140,9 +141,9 @@ def test_per_window_alignment_over_two_windows_by_hand():
         e = (slice(None), None, None, None, None)
         expected = (xn - m[e]) / np.sqrt(v[e] + eps) * np.asarray(norm.scale[...]) + np.asarray(norm.bias[...])
         np.testing.assert_allclose(y, expected, rtol=1e-4, atol=1e-4)
-        np.testing.assert_allclose(tape.stats_out["n"].mean, m, rtol=1e-5)
-        np.testing.assert_allclose(tape.stats_out["n"].var, v, rtol=1e-5)
-        state = tape.stats_out["n"]
+        np.testing.assert_allclose(out["n"].carried.mean, m, rtol=1e-5)
+        np.testing.assert_allclose(out["n"].carried.var, v, rtol=1e-5)
+        state = out["n"].carried
 
 
 def _numpy_conv_same(x, k, b):
@@ -184,9 +185,9 @@ def test_conv_lstm_matches_numpy_gate_equations_from_a_random_state():
 
 def test_alignment_recursion_matches_sequential_update():
     x, _, prev = _norm_case()
-    observed = fa.frame_statistics(x)
+    observed = st.frame_statistics(x)
     beta = 0.5
-    got = fa.align(prev, observed, beta)
+    got = st.align(prev, observed, beta)
     m, v = prev.mean, prev.var
     for t in range(x.shape[1]):
         m = (1 - beta) * m + beta * observed.mean[:, t]
@@ -196,9 +197,9 @@ def test_alignment_recursion_matches_sequential_update():
 
 
 def test_source_statistics_are_an_ema_of_observed():
-    src = {"n": fa.FeatureStats(jnp.zeros(()), jnp.ones(()))}
-    obs = {"n": fa.FeatureStats(jnp.array(2.0), jnp.array(3.0))}
-    new = fa.update_source(src, obs, 0.9)
+    src = {"n": st.FeatureStats(jnp.zeros(()), jnp.ones(()))}
+    obs = {"n": st.FeatureStats(jnp.array(2.0), jnp.array(3.0))}
+    new = st.update_source(src, obs, 0.9)
     np.testing.assert_allclose(new["n"].mean, 0.2, rtol=1e-6)
     np.testing.assert_allclose(new["n"].var, 1.2, rtol=1e-6)
 
@@ -217,8 +218,8 @@ def test_bad_model_config_is_a_clear_error():
 
 
 def test_source_statistics_keep_layers_that_did_not_run():
-    src = {"a": fa.FeatureStats(jnp.zeros(()), jnp.ones(())), "b": fa.FeatureStats(jnp.ones(()), jnp.ones(()))}
-    new = fa.update_source(src, {"a": fa.FeatureStats(jnp.array(1.0), jnp.array(1.0))}, 0.5)
+    src = {"a": st.FeatureStats(jnp.zeros(()), jnp.ones(())), "b": st.FeatureStats(jnp.ones(()), jnp.ones(()))}
+    new = st.update_source(src, {"a": st.FeatureStats(jnp.array(1.0), jnp.array(1.0))}, 0.5)
     np.testing.assert_allclose(new["a"].mean, 0.5)
     assert new["b"] is src["b"]
 
@@ -231,9 +232,9 @@ def test_encoder_shapes_are_what_the_network_computes(net):
     graphdef, params, stats, frames, run = net
     enc = encoder_class(CFG.encoder)
     net_ = nnx.merge(graphdef, params)
-    tape = fa.StatsTape(fa.stream_stats(stats, B), 1.0, 0, "window")
-    skips, _ = net_.depth.encoder(frames, tape, model.init_carry(CFG, B)["depth"])
+    ctx = st.Alignment(st.stream_stats(stats, B), 1.0, 0, "window")
+    skips, _, _ = net_.depth.encoder(frames, ctx, model.init_carry(CFG, B)["depth"])
     assert [s.shape[2:] for s in skips] == enc.feature_shapes(CFG.depth_channels, CFG.height, CFG.width)
-    _, _, carry = run(params, fa.stream_stats(stats, B), frames, model.init_carry(CFG, B), beta=0.5)
+    _, _, carry = run(params, st.stream_stats(stats, B), frames, model.init_carry(CFG, B), beta=0.5)
     for name, channels in (("depth", CFG.depth_channels), ("pose", CFG.pose_channels)):
         assert carry[name].h.shape == (B, *enc.feature_shapes(channels, CFG.height, CFG.width)[-1])

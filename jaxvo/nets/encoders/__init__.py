@@ -4,9 +4,10 @@ An encoder module defines `Encoder`, an `nnx.Module` built as
 
     Encoder(cin, channels, kernels, name, *, lstm_kernel, use_lstm, eps, rngs)
 
-with `__call__(x (B, N, H, W, cin), tape, state) -> (features, state)`: per-level features,
-finest first, `(B, N, h_l, w_l, channels[l])`, and the ConvLSTM state carried after
-`tape.carry_index` (None without ConvLSTM). Its static `feature_shapes(channels, height, width)`
+with `__call__(x (B, N, H, W, cin), ctx, state) -> (features, state, stats)`: per-level
+features, finest first, `(B, N, h_l, w_l, channels[l])`, the ConvLSTM state carried after
+`ctx.carry_index` (None without ConvLSTM), and its layers' `LayerStats` by name (`ctx` is the
+pass's `statistics.Alignment`). Its static `feature_shapes(channels, height, width)`
 gives `[(h_l, w_l, c_l), ...]` without building anything: the decoders and the ConvLSTM's zero
 state (`model.init_carry`) read their shapes from it. DepthNet, PoseNet and MaskNet all build
 their encoders through `encoder_class`, so a new backbone (say a ResNet-18 as monodepth2's) is

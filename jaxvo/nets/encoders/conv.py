@@ -9,8 +9,8 @@ from __future__ import annotations
 from flax import nnx
 
 from jaxvo.nets.conv_lstm import ConvLSTM, LSTMState
-from jaxvo.nets.feature_align import StatsTape
 from jaxvo.nets.layers import ConvNorm, conv_out_size
+from jaxvo.nets.statistics import Alignment
 
 
 class Encoder(nnx.Module):
@@ -31,12 +31,14 @@ class Encoder(nnx.Module):
         """`(h, w, c)` of each level's features for `(height, width)` input, finest first."""
         return [(conv_out_size(height, i + 1), conv_out_size(width, i + 1), c) for i, c in enumerate(channels)]
 
-    def __call__(self, x, tape: StatsTape, state: LSTMState | None):
-        """`x` `(B, N, H, W, C)` -> per-level features (finest first), carried LSTM state."""
-        skips = []
+    def __call__(self, x, ctx: Alignment, state: LSTMState | None):
+        """`x` `(B, N, H, W, C)` -> per-level features (finest first), carried LSTM state, statistics."""
+        skips, stats = [], {}
         for i in range(self.levels):
-            x = self.layers[f"{i}b"](self.layers[f"{i}a"](x, tape), tape)
+            for half in "ab":
+                x, s = self.layers[f"{i}{half}"](x, ctx)
+                stats |= s
             skips.append(x)
         if self.lstm is not None:
-            skips[-1], state = self.lstm(skips[-1], state, tape.carry_index)
-        return skips, state
+            skips[-1], state = self.lstm(skips[-1], state, ctx.carry_index)
+        return skips, state, stats
