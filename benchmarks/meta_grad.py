@@ -205,12 +205,12 @@ def window_pair(cfg, batch: int, cache: str | None) -> tuple[dict, dict, str]:
 
     m = cfg.model
     size = (m.height, m.width)
-    root = ensure_dataset("town_sunny", seqs=["00"], frames=m.window + 1 + batch, size=size, seed=0, root=cache)
+    root = ensure_dataset("town_sunny", seqs=["00"], frames=m.window_len + 1 + batch, size=size, seed=0, root=cache)
     seq = open_sequence("00", data_root=root)
-    w = stack([load_window(seq, b + np.arange(m.window + 1), size) for b in range(batch)])
+    w = stack([load_window(seq, b + np.arange(m.window_len + 1), size) for b in range(batch)])
     d_i = {"images": jnp.asarray(w["images"][:, :-1]), "K": jnp.asarray(w["K"])}
     d_next = {"images": jnp.asarray(w["images"][:, 1:]), "K": jnp.asarray(w["K"])}
-    return d_i, d_next, f"town_sunny seq 00 seed 0, frames 0..{m.window + batch - 1} at {m.height}x{m.width}"
+    return d_i, d_next, f"town_sunny seq 00 seed 0, frames 0..{m.window_len + batch - 1} at {m.height}x{m.width}"
 
 
 def step_functions(cfg, graphdef) -> dict:
@@ -297,7 +297,7 @@ def parse(argv=None) -> argparse.Namespace:
     p.add_argument("--ckpt", default=None, metavar="RUN_DIR", help="pretrained params from a `jaxvo pretrain` run (its config; replaces --config)")
     p.add_argument("--height", type=int, default=None, help="override model.height (px)")
     p.add_argument("--width", type=int, default=None, help="override model.width (px)")
-    p.add_argument("--window", type=int, default=None, help="override model.window N (frames)")
+    p.add_argument("--window", type=int, default=None, help="override model.window_len N (frames)")
     p.add_argument("--batch", type=int, default=1, help="windows per step B (default 1)")
     p.add_argument("--runs", type=int, default=5, help="timed runs per step after compile and one warm-up (default 5)")
     p.add_argument("--steps", default=",".join(STEPS), help=f"comma-separated subset of {','.join(STEPS)}")
@@ -321,7 +321,7 @@ def run_steps(args, names) -> tuple[list[dict], dict, dict]:
     state = initial_state(stats, cfg, args.batch)
     fns = step_functions(cfg, graphdef)
     m = cfg.model
-    shared = {"config": cfg.name, "batch": args.batch, "height": m.height, "width": m.width, "window": m.window,
+    shared = {"config": cfg.name, "batch": args.batch, "height": m.height, "width": m.width, "window_len": m.window_len,
               "params": model.num_params(params), "init": init, "data": data, "beta": feature_beta(cfg),
               "inner_lr": cfg.meta.inner_lr, "isolated": bool(args.child)}
     rows, grads = [], {}

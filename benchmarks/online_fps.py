@@ -107,7 +107,7 @@ def base_model(args) -> tuple:
 
 def shaped(cfg, size: tuple[int, int], n: int, stride: int | None):
     """`cfg` at resolution `size` (H, W), window `n` and `stride` (None: keep the config's)."""
-    model = dataclasses.replace(cfg.model, height=size[0], width=size[1], window=n)
+    model = dataclasses.replace(cfg.model, height=size[0], width=size[1], window_len=n)
     adapt = cfg.adapt if stride is None else dataclasses.replace(cfg.adapt, stride=stride)
     return dataclasses.replace(cfg, model=model, adapt=adapt)
 
@@ -154,8 +154,8 @@ def run_one(args, base, size: tuple[int, int], n: int, mode: str) -> dict:
     # every window; a one-off step (allocator, thread start) raises it at one or two.
     flat = per_frame_kb < FLAT_KB_PER_FRAME or rising <= (len(rss) - q) // 2
     return {
-        "bench": "online_fps", "mode": mode, "online": online, "meta_grad": m["meta_grad"], "config": cfg.name,
-        "height": size[0], "width": size[1], "window": n, "stride": config.adapt_stride(cfg), "frames": m["frames"],
+        "bench": "online_fps", "mode": mode, "online": online, "first_order": m["first_order"], "config": cfg.name,
+        "height": size[0], "width": size[1], "window_len": n, "stride": config.adapt_stride(cfg), "frames": m["frames"],
         "windows": m["windows"], "fps": round(m["fps"], 3), "step_ms": round(m["step_ms"], 2),
         "compile_s": round(m["compile_s"], 2), "wall_s": round(m["wall_s"], 2), "peak_rss_mb": round(m["peak_rss_mb"], 1),
         "rss_q1_mb": round(rss[q - 1], 1), "rss_end_mb": round(rss[-1], 1), "rss_growth_mb": round(growth, 2),
@@ -196,7 +196,7 @@ def main(argv=None) -> list[dict]:
                 rc = subprocess.run([sys.executable, os.path.abspath(__file__), *_child_flags(args, size, n, mode),
                                      f"--child={path}"]).returncode
                 row = json.loads(path.read_text()) if rc == 0 else {  # e.g. killed for memory: go on
-                    "bench": "online_fps", "mode": mode, "height": size[0], "width": size[1], "window": n,
+                    "bench": "online_fps", "mode": mode, "height": size[0], "width": size[1], "window_len": n,
                     "error": f"child process exited with {rc}"}
         else:
             row = run_one(args, base, size, n, mode)

@@ -165,7 +165,7 @@ def _build(args):
     state = initial_state(stats, cfg, args.batch)
 
     def window(key):  # as benchmarks/meta_grad.py
-        images = jax.random.uniform(key, (args.batch, m.window, m.height, m.width, 3))
+        images = jax.random.uniform(key, (args.batch, m.window_len, m.height, m.width, 3))
         K = jnp.broadcast_to(jnp.array([[0.6 * m.width, 0, m.width / 2 - 0.5], [0, 0.6 * m.width, m.height / 2 - 0.5],
                                         [0, 0, 1.0]]), (args.batch, 3, 3))
         return {"images": images, "K": K}
@@ -280,7 +280,7 @@ def bench(args) -> None:
     frameworks = args.frameworks.split(",")
     common = {
         "bench": "torch_reference", "config": cfg.name, "batch": args.batch, "height": m.height, "width": m.width,
-        "window": m.window, "machine": cpu_model(), "cpus": os.cpu_count(),
+        "window_len": m.window_len, "machine": cpu_model(), "cpus": os.cpu_count(),
         "torch": torch.__version__, "jax": jax.__version__, "jaxvo": jaxvo.__version__,
         "threads": torch.get_num_threads(), "jax_threads": args.jax_threads or "default",
         "memory_format": args.memory_format,
@@ -322,7 +322,7 @@ def main() -> int:
     parser.add_argument("--config", default="cpu", help="jaxvo preset (paper, cpu, tiny) or configs/NAME.py")
     parser.add_argument("--height", type=int, help="px, overrides model.height")
     parser.add_argument("--width", type=int, help="px, overrides model.width")
-    parser.add_argument("--window", type=int, help="frames N, overrides model.window")
+    parser.add_argument("--window", type=int, help="frames N, overrides model.window_len")
     parser.add_argument("--batch", type=int, default=1)
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--warmup", type=int, default=2, help="runs before timing (>= 1; JAX compiles in the first)")

@@ -22,10 +22,10 @@ RUNS = Path(__file__).resolve().parent / "runs"
 # (pretraining always uses plain LN and collects F_s), so "no FA" rows reuse these models.
 MODELS: dict[str, tuple[str, tuple[str, ...]]] = {
     "meta": ("town_sunny", ()),
-    "standard": ("town_sunny", ("train.objective=standard",)),
+    "standard": ("town_sunny", ("train.objective=naive",)),
     "meta_nolstm": ("town_sunny", ("model.conv_lstm=False",)),
     "meta_virtual": ("virtual_flat", ()),
-    "meta_n5": ("town_sunny", ("model.window=5",)),
+    "meta_n5": ("town_sunny", ("model.window_len=5",)),
     "meta_exact": ("town_sunny", ("meta.first_order=False",)),
     # Fidelity ablations (docs/fidelity.md): D_i, D_{i+1} as sliding windows (stride 1) instead
     # of disjoint pairs; AdamW-style decoupled weight decay instead of the paper's coupled L2.
@@ -34,7 +34,7 @@ MODELS: dict[str, tuple[str, tuple[str, ...]]] = {
     # disparity it flattens the depth to a constant (docs/fidelity.md); with AdamW-style
     # decoupled decay the collapse comes later.
     "meta_flat": ("town_sunny", ("loss.lambda_r=0.5",)),
-    "standard_flat": ("town_sunny", ("train.objective=standard", "loss.lambda_r=0.5")),
+    "standard_flat": ("town_sunny", ("train.objective=naive", "loss.lambda_r=0.5")),
     "meta_decoupled": ("town_sunny", ("train.weight_decay_mode=decoupled", "loss.lambda_r=0.5")),
 }
 

@@ -11,7 +11,7 @@ import ast
 import dataclasses
 from typing import Any
 
-from jaxvo.modes import ONLINE_MODES, OPTIMIZERS
+from jaxvo.modes import OBJECTIVES, ONLINE_MODES, OPTIMIZERS, RENAMED
 
 
 @dataclasses.dataclass(frozen=True)
@@ -20,7 +20,7 @@ class ModelConfig:
 
     height: int = 128  # px, network input height (paper: 128)
     width: int = 416  # px, network input width (paper: 416)
-    window: int = 9  # frames N per window D_i, also the ConvLSTM length (paper: 9)
+    window_len: int = 9  # N: frames per window D_i, also the ConvLSTM length (paper: 9)
     # DepthNet encoder, SfMLearner's DispNet: channels and kernel sizes per level; each level is a
     # stride-2 conv then a stride-1 conv, LayerNorm + ReLU after each.
     depth_channels: tuple[int, ...] = (32, 64, 128, 256, 512, 512, 512)
@@ -79,7 +79,7 @@ class MetaConfig:
 class TrainConfig:
     """Pretraining (section 5.1)."""
 
-    objective: str = "meta"  # "meta" (Eq. 3) or "standard" (plain self-supervised loss)
+    objective: str = "meta"  # "meta" (Eq. 3) or "naive" (the loss alone; the paper's "standard")
     lr: float = 1e-4  # outer learning rate (paper: 1e-4)
     lr_halve_every: int = 5000  # steps between halvings of inner and outer rates (paper: 5000)
     adam_b1: float = 0.9  # (paper: 0.9)
@@ -152,13 +152,15 @@ def override(cfg: Config, assignments: list[str]) -> Config:
         key, sep, raw = item.partition("=")
         section, _, field = key.strip().partition(".")
         if not sep or not field:
-            raise ValueError(f"--set {item!r}: expected section.field=value, e.g. model.window=5")
+            raise ValueError(f"--set {item!r}: expected section.field=value, e.g. model.window_len=5")
         sub = getattr(cfg, section, None)
         if not dataclasses.is_dataclass(sub):
             raise ValueError(f"--set {item!r}: no config section {section!r}")
         fields = {f.name: f for f in dataclasses.fields(sub)}
         if field not in fields:
-            raise ValueError(f"--set {item!r}: {section} has no field {field!r} (has: {', '.join(fields)})")
+            new = RENAMED_FIELDS.get((section, field))
+            hint = f"; it is now {section}.{new}" if new else f" (has: {', '.join(fields)})"
+            raise ValueError(f"--set {item!r}: {section} has no field {field!r}{hint}")
         value = _parse(raw.strip())
         current = getattr(sub, field)
         if isinstance(current, tuple) and isinstance(value, list):
@@ -181,7 +183,7 @@ def _parse(raw: str) -> Any:
     try:
         return ast.literal_eval(raw)
     except (ValueError, SyntaxError):
-        return raw  # bare strings such as objective=standard
+        return raw  # bare strings such as objective=naive
 
 
 def to_dict(cfg: Config) -> dict:
@@ -198,6 +200,11 @@ LEGACY = {
     ("meta", "lstm_state"): "stream",
     ("adapt", "optimizer"): "adam",
 }
+
+
+# Fields renamed after models were saved: (section, old name) -> new name. Records read back
+# with the new name (one word per concept: `window` is a window D_i, `window_len` its N).
+RENAMED_FIELDS = {("model", "window"): "window_len"}
 
 
 # Sections added after models were saved that do not change what a model means: a record
@@ -217,28 +224,34 @@ def from_dict(d: dict) -> Config:
             sections[f.name] = cls()
             continue
         vals = {k: tuple(v) if isinstance(v, list) else v for k, v in d[f.name].items()}
+        for (section, old), new in RENAMED_FIELDS.items():
+            if section == f.name and old in vals:
+                vals[new] = vals.pop(old)
         for (section, field), value in LEGACY.items():
             if section == f.name and field not in vals:
                 vals[field] = value
+        for (section, field), renamed in RENAMED.items():
+            if section == f.name and vals.get(field) in renamed:
+                vals[field] = renamed[vals[field]]
         sections[f.name] = cls(**vals)
     return Config(name=d.get("name", "custom"), **sections)
 
 
 def train_stride(cfg: Config) -> int:
     """Frames between `D_i` and `D_{i+1}` in pretraining (`train.stride`, 0 -> N - 1)."""
-    return cfg.train.stride or cfg.model.window - 1
+    return cfg.train.stride or cfg.model.window_len - 1
 
 
 def adapt_stride(cfg: Config) -> int:
     """Frames between consecutive run-time windows (`adapt.stride`, 0 -> N - 1)."""
-    return cfg.adapt.stride or cfg.model.window - 1
+    return cfg.adapt.stride or cfg.model.window_len - 1
 
 
 _CHOICES = {
     ("loss", "l1"): ("sum", "mean"),
     ("meta", "align"): ("window", "frame"),
     ("meta", "lstm_state"): ("window", "stream"),
-    ("train", "objective"): ("meta", "standard"),
+    ("train", "objective"): OBJECTIVES,
     ("train", "weight_decay_mode"): ("coupled", "decoupled"),
     ("adapt", "online"): ONLINE_MODES,
     ("adapt", "optimizer"): OPTIMIZERS,
@@ -259,13 +272,15 @@ def validate(cfg: Config) -> Config:
 
     for (section, field), choices in _CHOICES.items():
         value = getattr(getattr(cfg, section), field)
-        need(value in choices, f"{section}.{field}", value, "one of " + ", ".join(map(repr, choices)))
+        new = RENAMED.get((section, field), {}).get(value)
+        need(value in choices, f"{section}.{field}", value,
+             "one of " + ", ".join(map(repr, choices)) + (f" ({value!r} is now {new!r})" if new else ""))
     from jaxvo.nets.encoders import names as encoders  # JAX-free: lists jaxvo/nets/encoders/
 
     need(m.encoder in encoders(), "model.encoder", m.encoder, "one of " + ", ".join(map(repr, encoders())))
     need(m.height >= 2, "model.height", m.height, "an integer >= 2")
     need(m.width >= 2, "model.width", m.width, "an integer >= 2")
-    need(m.window >= 2, "model.window", m.window, "at least 2 frames")
+    need(m.window_len >= 2, "model.window_len", m.window_len, "at least 2 frames")
     for name in ("depth", "pose", "mask"):
         ch, ks = getattr(m, f"{name}_channels"), getattr(m, f"{name}_kernels")
         need(len(ch) == len(ks) and len(ch) >= 1, f"model.{name}_kernels", ks,
@@ -295,15 +310,15 @@ def validate(cfg: Config) -> Config:
     need(t.stride >= 0, "train.stride", t.stride, "0 (N - 1, disjoint pairs) or a frame count >= 1")
     need(t.checkpoint_every >= 0, "train.checkpoint_every", t.checkpoint_every, "a step count >= 0")
     need(t.val_every >= 0, "train.val_every", t.val_every, "a step count >= 0 (0: no validation)")
-    need(t.val_frames >= m.window, "train.val_frames", t.val_frames, f"at least the window of {m.window} frames")
+    need(t.val_frames >= m.window_len, "train.val_frames", t.val_frames, f"at least the window of {m.window_len} frames")
     need(len(da.source_seqs) >= 1, "data.source_seqs", da.source_seqs, "at least one sequence id")
-    need(da.source_frames == 0 or da.source_frames >= m.window + train_stride(cfg), "data.source_frames",
-         da.source_frames, f"0 (the preset's) or at least D_i and D_(i+1): {m.window + train_stride(cfg)} frames")
-    need(da.target_frames >= m.window, "data.target_frames", da.target_frames, f"at least the window of {m.window} frames")
+    need(da.source_frames == 0 or da.source_frames >= m.window_len + train_stride(cfg), "data.source_frames",
+         da.source_frames, f"0 (the preset's) or at least D_i and D_(i+1): {m.window_len + train_stride(cfg)} frames")
+    need(da.target_frames >= m.window_len, "data.target_frames", da.target_frames, f"at least the window of {m.window_len} frames")
     need(a.lr >= 0, "adapt.lr", a.lr, "a rate >= 0")
     need(a.weight_decay >= 0, "adapt.weight_decay", a.weight_decay, "a decay >= 0")
-    need(0 <= a.stride <= m.window - 1, "adapt.stride", a.stride,
-         f"0 (N - 1, disjoint pairs) or 1..window-1={m.window - 1}, so that every pair gets a pose")
+    need(0 <= a.stride <= m.window_len - 1, "adapt.stride", a.stride,
+         f"0 (N - 1, disjoint pairs) or 1..window-1={m.window_len - 1}, so that every pair gets a pose")
     return cfg
 
 
@@ -317,7 +332,7 @@ def cpu() -> Config:
     return Config(
         name="cpu",
         model=ModelConfig(
-            height=64, width=208, window=3,
+            height=64, width=208, window_len=3,
             depth_channels=(8, 16, 32, 64, 128), depth_kernels=(7, 5, 3, 3, 3),
             pose_channels=(8, 16, 32, 64, 128), pose_kernels=(7, 5, 3, 3, 3), pose_hidden=64,
             mask_channels=(8, 16, 32, 64), mask_kernels=(5, 3, 3, 3), num_scales=4,
@@ -332,7 +347,7 @@ def tiny() -> Config:
     return Config(
         name="tiny",
         model=ModelConfig(
-            height=32, width=96, window=3,
+            height=32, width=96, window_len=3,
             depth_channels=(4, 8, 16), depth_kernels=(3, 3, 3),
             pose_channels=(4, 8, 16), pose_kernels=(3, 3, 3), pose_hidden=16,
             mask_channels=(4, 8), mask_kernels=(3, 3), num_scales=2,

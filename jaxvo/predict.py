@@ -1,6 +1,6 @@
 """Depth prediction with a pretrained model: the DepthNet run over images, outside any training.
 
-The DepthNet takes windows of `N = cfg.model.window` frames with a ConvLSTM in its encoder
+The DepthNet takes windows of `N = cfg.model.window_len` frames with a ConvLSTM in its encoder
 (section 4.2), so how images are grouped into windows matters. A **sequence** (a directory of
 frames, in natural name order) is fed so that every frame is predicted with the real frames
 before it as the ConvLSTM's history, the way the model was trained (`cfg.meta.lstm_state`):
@@ -101,7 +101,7 @@ def predict_disparity(pre, images: Iterable[np.ndarray]) -> Iterator[np.ndarray]
         `(h, w)` float32 disparity (1 / depth in the model's units) of each image.
     """
     cfg = pre.cfg
-    n, size = cfg.model.window, (cfg.model.height, cfg.model.width)
+    n, size = cfg.model.window_len, (cfg.model.height, cfg.model.width)
     sliding = getattr(cfg.meta, "lstm_state", "stream") == "window"
     align = getattr(cfg.meta, "align", None)
     start = initial_state(pre.source_stats, cfg, 1)
@@ -177,5 +177,5 @@ def write_depth_maps(pre, files: list[Path], out_dir: str | os.PathLike) -> dict
         written.append(str(out / f"{stem}.npy"))
     cfg = pre.cfg
     return {"images": len(written), "out": str(out), "model_size": [cfg.model.height, cfg.model.width],
-            "window": cfg.model.window, "ms_per_frame": 1000 * (time.perf_counter() - t0) / max(len(written), 1),
+            "window_len": cfg.model.window_len, "ms_per_frame": 1000 * (time.perf_counter() - t0) / max(len(written), 1),
             "outputs": written}

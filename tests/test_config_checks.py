@@ -33,7 +33,7 @@ BAD = [
     ("train.objective=fancy", "train.objective='fancy'"),
     ("train.val_every=-1", "train.val_every=-1"),
     ("train.val_frames=2", "train.val_frames=2: expected at least the window of 3 frames"),
-    ("model.window=1", "model.window=1: expected at least 2 frames"),
+    ("model.window_len=1", "model.window_len=1: expected at least 2 frames"),
     ("model.encoder=resnet99", "model.encoder='resnet99': expected one of 'conv'"),
     ("model.height=1", "model.height=1"),
     ("model.depth_kernels=(3, 3)", "model.depth_kernels=(3, 3): expected one kernel size per level"),
@@ -62,7 +62,7 @@ def test_every_preset_is_valid():
 def test_defaults_are_the_papers_readings():
     c = config.paper()
     assert (c.adapt.optimizer, c.meta.align, c.meta.lstm_state, c.loss.l1) == ("sgd", "window", "window", "sum")
-    assert config.train_stride(c) == config.adapt_stride(c) == c.model.window - 1 == 8
+    assert config.train_stride(c) == config.adapt_stride(c) == c.model.window_len - 1 == 8
     assert c.meta.inner_lr == c.train.lr == c.adapt.lr == 1e-4
     m = config.mini()
     assert m.meta.inner_lr == m.train.lr == m.adapt.lr  # the paper's ratio in the CPU preset too

@@ -93,7 +93,7 @@ def test_cli_directory_writes_depth_and_colour_at_the_image_size(frames_dir, tmp
     out = tmp_path / "out"
     assert main(["depth", "--image", str(frames_dir), "--ckpt", str(SHIPPED), "--out", str(out), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
-    assert summary["images"] == 5 and summary["window"] == 3 and summary["model_size"] == [32, 96]
+    assert summary["images"] == 5 and summary["window_len"] == 3 and summary["model_size"] == [32, 96]
     for i in range(5):
         d = np.load(out / f"{i:06d}.npy")
         assert d.shape == (40, 120) and d.dtype == np.float32

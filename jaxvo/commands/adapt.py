@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 from jaxvo.modes import ONLINE_MODES as MODES  # JAX-free: --help stays fast
+from jaxvo.modes import add_meta_gradient_flags, meta_gradient
 
 _FOUR_NUMBERS = re.compile(r"^\s*[-+.\deE]+\s*(,\s*[-+.\deE]+\s*){3}$")
 
@@ -48,8 +49,7 @@ def register(subparsers) -> None:
                    help="run directory of `jaxvo pretrain`, or an exported .npz model (e.g. the shipped jaxvo/pretrained/*.npz)")
     p.add_argument("--online", choices=MODES, default=None,
                    help="none (frozen), naive (Eq. 2) or meta (Eq. 3; default: the run's adapt.online)")
-    p.add_argument("--meta-grad", choices=("exact", "first-order"), default=None,
-                   help="meta-gradient of --online meta (default: the run's meta.first_order)")
+    add_meta_gradient_flags(p, "--online meta")
     p.add_argument("--out", type=Path, default=None, metavar="OUT_DIR",
                    help="output directory (default out/adapt/<sequence name>)")
     p.add_argument("--intrinsics", default=None, metavar="FX,FY,CX,CY|FILE",
@@ -93,9 +93,10 @@ def run(args: argparse.Namespace) -> int:
     pre = model_io.load(args.ckpt)
     cfg = override(pre.cfg, args.set)
     online = args.online or cfg.adapt.online
-    if args.meta_grad is not None and online != "meta":
-        raise UserError(f"--meta-grad applies to --online meta only (got --online {online})")
-    first_order = None if args.meta_grad is None else args.meta_grad == "first-order"
+    first_order = args.first_order
+    if first_order is not None and online != "meta":
+        flag = "--first-order" if first_order else "--exact"
+        raise UserError(f"{flag} applies to --online meta only (got --online {online})")
     out = args.out or Path("out/adapt") / seq.name
     if args.checkpoint_every < 0:
         raise UserError(f"--checkpoint-every {args.checkpoint_every}: expected 0 (never) or a number of windows")
@@ -253,7 +254,8 @@ def pictures(seq, out: Path, metrics: dict, *, title: str | None = None) -> str:
 
 def _summary(m: dict, out: Path) -> str:
     """A few human-readable lines of the metrics."""
-    mode = m["online"] + (f" ({m['meta_grad']})" if m["meta_grad"] else "")
+    gradient = meta_gradient(m["first_order"])
+    mode = m["online"] + (f" ({gradient})" if gradient else "")
     lines = [f"adapt    : {m['sequence']} ({m['kind']}), {m['frames']} frames, online {mode}",
              f"speed    : {m['fps']:.2f} fps ({m['step_ms']:.1f} ms/step, compile {m['compile_s']:.1f} s)",
              f"skipped  : {m['nonfinite_skips']} non-finite updates, {m['nonfinite_poses']} non-finite poses"]

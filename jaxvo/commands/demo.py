@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from jaxvo.modes import add_meta_gradient_flags
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
@@ -17,8 +19,7 @@ def register(subparsers) -> None:
     p.add_argument("--target", default="town_fog", help="synthetic target preset, KITTI layout (default town_fog)")
     p.add_argument("--seqs", default="09,10", help="target sequence ids (default 09,10; 00-08 are the source's)")
     p.add_argument("--frames", type=int, default=300, help="frames per target sequence (default 300)")
-    p.add_argument("--meta-grad", choices=("exact", "first-order"), default=None,
-                   help="meta-gradient of the meta mode (default: the model's config)")
+    add_meta_gradient_flags(p, "the meta row")
     p.add_argument("--no-baseline", action="store_true", help="no classical baseline row")
     p.add_argument("--baseline-size", default=None, metavar="HxW",
                    help="render the targets at this size for the classical row (default: the model's images)")
@@ -44,6 +45,6 @@ def run(args) -> int:
 
         size = _size([args.baseline_size])
     run_demo(args.out, ckpt=args.ckpt, pretrain=args.pretrain, target=args.target, seqs=seqs, frames=args.frames,
-             meta_grad=args.meta_grad, baseline=not args.no_baseline, baseline_size=size,
+             first_order=args.first_order, baseline=not args.no_baseline, baseline_size=size,
              progress=not args.no_progress)
     return 0

@@ -47,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(summary))
     else:
         h, w = summary["model_size"]
-        print(f"depth    : {summary['images']} image(s) at {h}x{w}, windows of {summary['window']} "
+        print(f"depth    : {summary['images']} image(s) at {h}x{w}, windows of {summary['window_len']} "
               f"({summary['ms_per_frame']:.1f} ms/frame with compile)")
         print(f"wrote    : {summary['out']}/<stem>.npy and <stem>_disp.png")
     return 0

@@ -27,7 +27,7 @@ def register(subparsers) -> None:
     p.add_argument("--out", default=None, metavar="RUN_DIR", help="run directory (default: runs/CONFIG_NAME)")
     p.add_argument("--steps", type=int, default=None, metavar="N", help="total steps (overrides train.steps)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="key=value",
-                   help="config override, e.g. --set train.objective=standard (repeatable)")
+                   help="config override, e.g. --set train.objective=naive (repeatable)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 

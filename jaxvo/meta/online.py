@@ -1,6 +1,6 @@
 """Online adaptation (section 4, Eq. 2 / Eq. 3): a pretrained model runs over a stream and adapts.
 
-Batch 1. Windows `W_k` of `N = cfg.model.window` frames start `s = adapt_stride(cfg)` frames
+Batch 1. Windows `W_k` of `N = cfg.model.window_len` frames start `s = adapt_stride(cfg)` frames
 apart (`1 <= s <= N - 1`; the default `adapt.stride = 0` is `s = N - 1`, so consecutive windows
 share one frame and every pair is estimated and learnt from once); the newest frame of `W_k` is `t = k s + N - 1`. Feature alignment
 uses `beta = cfg.meta.beta` (paper: 0.5) when `cfg.meta.feature_align`, else 1.0 (plain LN);
@@ -101,7 +101,7 @@ def check_mode(cfg: Config, online: str) -> None:
     """Validates the mode and the stride against the window length."""
     if online not in MODES:
         raise ValueError(f"online mode {online!r}: expected one of {', '.join(MODES)}")
-    n, s = cfg.model.window, adapt_stride(cfg)
+    n, s = cfg.model.window_len, adapt_stride(cfg)
     if not 1 <= s <= n - 1:
         raise ValueError(f"adapt.stride={s}: must be between 1 and window-1={n - 1} so that every pair gets a pose")
 
@@ -124,7 +124,7 @@ def init_online_state(params, source_stats: dict, cfg: Config, *, online: str) -
     m = cfg.model
     prev = {}
     if rule.two_windows:
-        prev = {"images": jnp.zeros((1, m.window, m.height, m.width, 3), jnp.float32),
+        prev = {"images": jnp.zeros((1, m.window_len, m.height, m.width, 3), jnp.float32),
                 "K": jnp.zeros((1, 3, 3), jnp.float32)}
     state = OnlineState(params, opt_state, initial_state(source_stats, cfg, 1), prev,
                         jnp.zeros((), jnp.int32), jnp.zeros((), jnp.int32))
@@ -200,7 +200,7 @@ def _outputs(pose: jax.Array, loss: jax.Array, aux: dict, update=0.0, inner=0.0)
 def _check_window(window: dict, cfg: Config) -> None:
     """Asserts a batch-1 window at the model's resolution."""
     m = cfg.model
-    chex.assert_shape(window["images"], (1, m.window, m.height, m.width, 3))
+    chex.assert_shape(window["images"], (1, m.window_len, m.height, m.width, 3))
     chex.assert_shape(window["K"], (1, 3, 3))
 
 

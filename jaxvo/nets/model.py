@@ -39,8 +39,8 @@ class VONet(nnx.Module):
             raise ValueError(
                 f"model.num_scales={cfg.num_scales} needs at least as many depth and mask encoder "
                 f"levels (have {len(cfg.depth_channels)} and {len(cfg.mask_channels)})")
-        if cfg.window < 2:
-            raise ValueError(f"model.window={cfg.window}: a window needs at least 2 frames")
+        if cfg.window_len < 2:
+            raise ValueError(f"model.window_len={cfg.window_len}: a window needs at least 2 frames")
         self.depth = DepthNet(cfg, rngs=rngs)
         self.pose = PoseNet(cfg, rngs=rngs)
         self.mask = MaskNet(cfg, rngs=rngs)

@@ -48,7 +48,7 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
     """Runs the model over `seq` while it adapts online, writing poses as they are estimated.
 
     Args:
-        seq: a `jaxvo.data.Sequence` (at least `cfg.model.window` frames).
+        seq: a `jaxvo.data.Sequence` (at least `cfg.model.window_len` frames).
         cfg: configuration; `cfg.adapt` gives mode, learning rate and stride.
         graphdef, params, source_stats: the pretrained model (`F_s` for feature alignment).
         online: 'none', 'naive' or 'meta' (default `cfg.adapt.online`).
@@ -74,7 +74,7 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
     Returns:
         the metrics dict also written to `metrics.json`: `frames`, `windows`, `fps` (frames per
         second of wall time with forward, loss, backward and update, compile excluded),
-        `compile_s`, `wall_s`, `step_ms`, `online`, `meta_grad`, `nonfinite_skips`,
+        `compile_s`, `wall_s`, `step_ms`, `online`, `first_order` (None without a meta-gradient), `nonfinite_skips`,
         `nonfinite_poses`, `loss_mean`, `peak_rss_mb`, `resumed_at` (windows), and with ground
         truth `eval` plus its headline numbers (`t_err`, `r_err` or `rpe_trans_rmse`,
         `ate_rmse`) and `align`.
@@ -93,14 +93,14 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
     online = cfg.adapt.online if online is None else online
     first_order = cfg.meta.first_order if first_order is None else bool(first_order)
     check_mode(cfg, online)
-    n, stride = cfg.model.window, adapt_stride(cfg)
+    n, stride = cfg.model.window_len, adapt_stride(cfg)
     size = (cfg.model.height, cfg.model.width)
     if seq.num_frames < n:
         raise ValueError(f"sequence {seq.name}: {seq.num_frames} frames, fewer than the window of {n}")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     run = {"sequence": seq.name, "frames": seq.num_frames, "online": online,
-           "meta_grad": ("first-order" if first_order else "exact") if RULES[online].two_windows else None,
+           "first_order": bool(first_order) if RULES[online].two_windows else None,
            **(info or {})}
     ckpts = Checkpoints(out_dir, record(cfg, run), every=checkpoint_every, resume=resume)
     state = init_online_state(params, source_stats, cfg, online=online)
@@ -180,11 +180,11 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
     finite_losses = [x for x in host.losses if np.isfinite(x)]
     metrics: dict = {
         "sequence": seq.name, "kind": seq.kind, "gt_format": seq.gt_format, "frames": len(poses), "windows": len(starts),
-        "online": online, "meta_grad": run["meta_grad"],
+        "online": online, "first_order": run["first_order"],
         "fps": len(poses) / max(wall_s - compile_s, 1e-9), "compile_s": compile_s, "wall_s": wall_s,
         "step_ms": 1e3 * float(steady), "nonfinite_skips": int(state.skips), "nonfinite_poses": host.bad_poses,
         "loss_mean": float(np.mean(finite_losses)) if finite_losses else float("nan"),
-        "config": cfg.name, "size": list(size), "window": n, "stride": stride, "lr": cfg.adapt.lr,
+        "config": cfg.name, "size": list(size), "window_len": n, "stride": stride, "lr": cfg.adapt.lr,
         "optimizer": cfg.adapt.optimizer if RULES[online].learns else None, "beta": feature_beta(cfg),
         "align": cfg.meta.align, "lstm_state": cfg.meta.lstm_state, "weight_decay": cfg.adapt.weight_decay,
         "inner_lr": cfg.meta.inner_lr if RULES[online].two_windows else None, "resumed_at": host.resumed_at,

@@ -109,7 +109,7 @@ def run_rows(rows: Sequence[Row], targets: Sequence[Target], seeds: Sequence[int
     (the table of what has finished).
 
     Returns:
-        records `{label, seed, target, kind, online, meta_grad, fps, step_ms, compile_s, <headline
+        records `{label, seed, target, kind, online, first_order, fps, step_ms, compile_s, <headline
         metrics>, align, protocol, dir}`.
     """
     from jaxvo import model_io
@@ -145,7 +145,7 @@ def run_rows(rows: Sequence[Row], targets: Sequence[Target], seeds: Sequence[int
                     step = steps.get(pre.graphdef, cfg, row.online, first_order)
                     m = _run_learned(row, seed, seqs[target], cfg, pre, first_order, run_dir, step, progress)
                 rec = {"label": row.label, "seed": seed, "target": target.name, "kind": m["kind"],
-                       "online": m.get("online", CLASSICAL), "meta_grad": m.get("meta_grad"), "fps": m["fps"],
+                       "online": m.get("online", CLASSICAL), "first_order": _first_order(m), "fps": m["fps"],
                        "step_ms": m["step_ms"], "compile_s": m.get("compile_s", 0.0), "align": m.get("align"),
                        "protocol": m.get("protocol"), "dir": str(run_dir),
                        "gt_format": _gt_format(m), **{k: m[k] for k in headline_keys(_gt_format(m)) if k in m}}
@@ -187,6 +187,14 @@ def _brief(rec: dict) -> str:
     keys = headline_keys(_gt_format(rec)) + ("abs_rel",)
     vals = ", ".join(f"{k} {rec[k]:.3f}" for k in keys if rec.get(k) is not None)
     return f"{vals}, {rec['fps']:.1f} fps"
+
+
+def _first_order(m: dict) -> bool | None:
+    """A run's meta-gradient; metrics.json written before the one name said `meta_grad`."""
+    if "first_order" in m:
+        return m["first_order"]
+    legacy = m.get("meta_grad")
+    return None if legacy is None else legacy == "first-order"
 
 
 def _slug(label: str) -> str:

@@ -22,6 +22,7 @@ from importlib import resources
 from pathlib import Path
 
 from jaxvo.modes import ONLINE_MODES as MODES
+from jaxvo.modes import meta_gradient
 
 SHIPPED = "mini-meta-town_sunny.npz"  # jaxvo/pretrained/<SHIPPED>
 
@@ -42,7 +43,7 @@ def _pretrain_here(out: Path, progress: bool) -> Path:
 
 
 def run_demo(out: Path, *, ckpt: str | Path | None = None, pretrain: bool = False, target: str = "town_fog",
-             seqs: tuple[str, ...] = ("09", "10"), frames: int = 300, meta_grad: str | None = None,
+             seqs: tuple[str, ...] = ("09", "10"), frames: int = 300, first_order: bool | None = None,
              baseline: bool = True, baseline_size: tuple[int, int] | None = None, progress: bool = True) -> dict:
     """Runs the demo into `out`; returns `{'summary', 'records', 'table', 'plot'}`.
 
@@ -53,7 +54,7 @@ def run_demo(out: Path, *, ckpt: str | Path | None = None, pretrain: bool = Fals
         target: synthetic target preset (KITTI layout).
         seqs: its sequence ids (unseen in pretraining: 00-08 are the source ids).
         frames: frames per target sequence.
-        meta_grad: 'exact' or 'first-order' for `meta` (default: the model's config).
+        first_order: the meta row's meta-gradient (None: the model's `meta.first_order`).
         baseline: add the classical baseline's row.
         baseline_size: (H, W) px to render the targets at for the baseline (default: the model's
             images, so every row sees the same frames).
@@ -73,7 +74,7 @@ def run_demo(out: Path, *, ckpt: str | Path | None = None, pretrain: bool = Fals
         print(f"[1/4] pretrained model: {ckpt}")
     pre = model_io.load(ckpt)
     m = pre.cfg.model
-    print(f"      config {pre.cfg.name}: {m.height}x{m.width}, N = {m.window}, step {pre.step}, "
+    print(f"      config {pre.cfg.name}: {m.height}x{m.width}, N = {m.window_len}, step {pre.step}, "
           f"pretrained {pre.cfg.train.objective}{' (first-order)' if pre.cfg.meta.first_order else ''}")
 
     size = (m.height, m.width)
@@ -82,10 +83,9 @@ def run_demo(out: Path, *, ckpt: str | Path | None = None, pretrain: bool = Fals
     for t in targets:
         t.open(progress=progress)
 
-    first_order = None if meta_grad is None else meta_grad == "first-order"
     fo = pre.cfg.meta.first_order if first_order is None else first_order
     labels = {"none": "frozen (none)", "naive": "naive online (Eq. 2)",
-              "meta": f"meta online (Eq. 3, {'first-order' if fo else 'exact'})"}
+              "meta": f"meta online (Eq. 3, {meta_gradient(fo)})"}
     rows = [compare.Row(labels[mode], lambda seed: ckpt, mode, first_order=first_order if mode == "meta" else None,
                         columns=(("online", mode),)) for mode in MODES]
     if baseline:

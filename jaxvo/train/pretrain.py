@@ -27,13 +27,13 @@ import optax
 from jaxvo import data, records
 from jaxvo.config import Config, train_stride
 from jaxvo.meta import Task, initial_state, meta_value_and_grad, naive_value_and_grad
+from jaxvo.modes import OBJECTIVES
 from jaxvo.nets.statistics import update_source
 from jaxvo.train import checkpoint, optim, parallel
 from jaxvo.train import state as state_lib
 from jaxvo.train.logging import Progress
 from jaxvo.train.state import TrainState
 
-OBJECTIVES = ("meta", "standard")
 
 
 def step_config(cfg: Config) -> Config:
@@ -44,7 +44,7 @@ def step_config(cfg: Config) -> Config:
 
 def split_window(batch: dict, cfg: Config) -> tuple[dict, dict]:
     """`(D_i, D_{i+1})` from `images` `(B, N + stride, H, W, 3)` and `K` `(B, 3, 3)`."""
-    n, s = cfg.model.window, train_stride(cfg)
+    n, s = cfg.model.window_len, train_stride(cfg)
     images = batch["images"]
     chex.assert_rank(images, 5)
     chex.assert_axis_dimension(images, 1, n + s)
@@ -69,7 +69,7 @@ def step_fn(state: TrainState, batch: dict, *, cfg: Config, graphdef) -> tuple[T
     d_i, d_next = split_window(batch, cfg)
     stream = initial_state(state.source_stats, cfg, d_i["images"].shape[0])
     alpha = optim.inner_lr(cfg, state.step)
-    task = Task(graphdef, cfg, beta=1.0, carry_index=min(train_stride(cfg), cfg.model.window) - 1)
+    task = Task(graphdef, cfg, beta=1.0, carry_index=min(train_stride(cfg), cfg.model.window_len) - 1)
     metrics = {}
     if cfg.train.objective == "meta":
         (loss, aux), grads = meta_value_and_grad(state.params, stream, d_i, d_next, task, alpha=alpha,
@@ -196,7 +196,7 @@ def pretrain(cfg: Config, run_dir, *, data_root=None, seqs=None, progress: bool 
         if start >= total:
             return state
         seed = cfg.train.seed if jax.process_count() == 1 else cfg.train.seed * 4096 + jax.process_index()
-        batches = data.random_windows(seq_list, cfg.model.window + train_stride(cfg),
+        batches = data.random_windows(seq_list, cfg.model.window_len + train_stride(cfg),
                                       size=(cfg.model.height, cfg.model.width), batch_size=local_b,
                                       seed=seed, skip_batches=start)
         every = max(cfg.train.checkpoint_every, 1)

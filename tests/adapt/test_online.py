@@ -27,11 +27,11 @@ from jaxvo.nets import model
 CFG = dataclasses.replace(
     config.tiny(), name="tiny-micro",
     model=dataclasses.replace(
-        config.tiny().model, height=16, width=32, window=3, depth_channels=(2, 4), depth_kernels=(3, 3),
+        config.tiny().model, height=16, width=32, window_len=3, depth_channels=(2, 4), depth_kernels=(3, 3),
         pose_channels=(2, 4), pose_kernels=(3, 3), pose_hidden=4, mask_channels=(2, 4), mask_kernels=(3, 3)),
 )
 FRAMES = 12
-N = CFG.model.window
+N = CFG.model.window_len
 S = config.adapt_stride(CFG)  # the default: N - 1, disjoint pairs
 WINDOWS = len(window_starts(FRAMES, N, stride=S))
 MODES = [("none", False), ("naive", False), ("meta", False), ("meta", True)]
@@ -104,7 +104,7 @@ def test_adapt_writes_one_pose_per_frame_and_metrics(adapt, world, online, first
     assert saved == json.loads(json.dumps(m, default=float))  # metrics.json holds the returned dict
     assert saved["frames"] == FRAMES and saved["windows"] == WINDOWS
     assert saved["online"] == online
-    assert saved["meta_grad"] == (("first-order" if first_order else "exact") if online == "meta" else None)
+    assert saved["first_order"] == (first_order if online == "meta" else None)
     assert saved["fps"] > 0 and saved["compile_s"] >= 0 and saved["nonfinite_skips"] == 0
     assert saved["align"] == "scale" and "NON-STANDARD" in saved["protocol"]
     if online != "none":
@@ -325,10 +325,10 @@ def test_cli_json(world, tmp_path, capsys):
     assert printed["frames"] == FRAMES and printed["online"] == "none" and printed["ckpt_step"] == int(st.step)
     assert len(read_kitti(out / "poses_kitti.txt")) == FRAMES
 
-    assert main(argv[:-2] + ["--meta-grad", "exact", "--no-progress"]) == 2
-    assert main(argv + ["--set", "model.window=5"]) == 2
+    assert main(argv[:-2] + ["--exact", "--no-progress"]) == 2
+    assert main(argv + ["--set", "model.window_len=5"]) == 2
     err = capsys.readouterr().err
-    assert "--meta-grad applies to --online meta" in err and "only adapt.* and meta.*" in err
+    assert "--exact applies to --online meta" in err and "only adapt.* and meta.*" in err
 
 
 def test_a_fourth_rule_is_one_table_entry(adapt, world, tmp_path, monkeypatch):
@@ -349,5 +349,5 @@ def test_a_fourth_rule_is_one_table_entry(adapt, world, tmp_path, monkeypatch):
     frozen, frozen_poses, _ = adapt("none")
     np.testing.assert_allclose(read_kitti(tmp_path / "poses_kitti.txt"), frozen_poses, atol=1e-5)
     np.testing.assert_allclose(m["loss_mean"], frozen["loss_mean"], rtol=1e-5)
-    assert m["online"] == "dry" and m["optimizer"] == CFG.adapt.optimizer and m["meta_grad"] is None
+    assert m["online"] == "dry" and m["optimizer"] == CFG.adapt.optimizer and m["first_order"] is None
     assert all(u > 0 for u in m["update_norm"])  # the update is computed (and reported), not applied

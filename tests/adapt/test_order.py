@@ -26,12 +26,12 @@ from jaxvo.nets import model
 CFG = dataclasses.replace(
     config.tiny(), name="tiny-micro-order",
     model=dataclasses.replace(
-        config.tiny().model, height=16, width=32, window=3, depth_channels=(2, 4), depth_kernels=(3, 3),
+        config.tiny().model, height=16, width=32, window_len=3, depth_channels=(2, 4), depth_kernels=(3, 3),
         pose_channels=(2, 4), pose_kernels=(3, 3), pose_hidden=4, mask_channels=(2, 4), mask_kernels=(3, 3)),
 )
 # Large rates, so that a wrong order of events moves the poses far beyond float noise.
 FAST = config.override(CFG, ["adapt.lr=0.05", "meta.inner_lr=0.05", "adapt.stride=1"])
-FRAMES, N, WINDOWS = 10, CFG.model.window, 4
+FRAMES, N, WINDOWS = 10, CFG.model.window_len, 4
 
 
 @pytest.fixture(scope="module")

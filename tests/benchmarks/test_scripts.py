@@ -19,7 +19,7 @@ from jaxvo import config
 def get_config():
     t = config.tiny()
     return dataclasses.replace(t, name="micro", loss=dataclasses.replace(t.loss, use_mask=False), model=dataclasses.replace(
-        t.model, height=16, width=32, window=3, depth_channels=(2,), depth_kernels=(3,), pose_channels=(2,),
+        t.model, height=16, width=32, window_len=3, depth_channels=(2,), depth_kernels=(3,), pose_channels=(2,),
         pose_kernels=(3,), pose_hidden=2, mask_channels=(2,), mask_kernels=(3,), num_scales=1, conv_lstm=False))
 '''
 
@@ -58,7 +58,7 @@ def test_online_fps_prints_one_single_trace_row_per_run(micro, tmp_path, capsys)
                                      "--frames", "8", "--cache", str(tmp_path / "synth"), "--out", str(tmp_path / "r.jsonl")])
     (row,) = rows
     assert row["bench"] == "online_fps" and row["traces"] == 1 and isinstance(row["flat"], bool) and row["frames"] == 8 and row["fps"] > 0
-    assert (row["height"], row["width"], row["window"]) == (16, 32, 3) and "jax" in row
+    assert (row["height"], row["width"], row["window_len"]) == (16, 32, 3) and "jax" in row
     assert json.loads((tmp_path / "r.jsonl").read_text()) == json.loads(capsys.readouterr().out.strip())
 
 

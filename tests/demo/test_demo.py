@@ -12,7 +12,7 @@ from jaxvo.run.demo import shipped_model
 def test_shipped_model_is_the_mini_config():
     pre = model_io.load(shipped_model())
     assert pre.cfg.name == "mini" and pre.step == pre.cfg.train.steps == 2000
-    assert (pre.cfg.model.height, pre.cfg.model.width, pre.cfg.model.window) == (32, 96, 3)
+    assert (pre.cfg.model.height, pre.cfg.model.width, pre.cfg.model.window_len) == (32, 96, 3)
 
 
 def test_demo_runs_the_three_modes(tmp_path, monkeypatch, capsys):

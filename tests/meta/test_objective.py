@@ -28,7 +28,7 @@ from jaxvo.nets import model
 MICRO = dataclasses.replace(
     config.tiny(),
     model=dataclasses.replace(
-        config.tiny().model, height=16, width=32, window=3, depth_channels=(2, 4), depth_kernels=(3, 3),
+        config.tiny().model, height=16, width=32, window_len=3, depth_channels=(2, 4), depth_kernels=(3, 3),
         pose_channels=(2, 4), pose_kernels=(3, 3), pose_hidden=4, mask_channels=(2, 4), mask_kernels=(3, 3),
         num_scales=2),
 )
@@ -42,7 +42,7 @@ def _windows(dtype, b=1):
 
     base = rng.random((m.height + 8, m.width + 16, 3)).astype(np.float32)
     base = cv2.GaussianBlur(base, (5, 5), 1.5)
-    frames = np.stack([base[i:i + m.height, 2 * i:2 * i + m.width] for i in range(m.window + 1)])
+    frames = np.stack([base[i:i + m.height, 2 * i:2 * i + m.width] for i in range(m.window_len + 1)])
     K = np.broadcast_to(np.array([[20.0, 0, 15.5], [0, 20.0, 7.5], [0, 0, 1]]), (b, 3, 3))
     d_i = {"images": jnp.asarray(np.broadcast_to(frames[:-1], (b,) + frames[:-1].shape), dtype),
            "K": jnp.asarray(K, dtype)}
@@ -200,7 +200,7 @@ def test_naive_gradient_is_gradient_of_window_loss():
         lambda p, s, a: task_loss(p, s, a, task), has_aux=True))(params, state, d_i)
     assert np.isfinite(float(loss)) and float(loss) > 0
     np.testing.assert_allclose(float(loss), float(ref_loss), rtol=1e-6)
-    assert aux["pose"].shape == (1, MICRO.model.window - 1, 6)
+    assert aux["pose"].shape == (1, MICRO.model.window_len - 1, 6)
     np.testing.assert_allclose(aux["pose"], ref_aux["pose"], rtol=1e-5, atol=1e-7)
     chex.assert_trees_all_close(g, ref_g, rtol=1e-4, atol=1e-8)
     assert max(float(jnp.max(jnp.abs(x))) for x in jax.tree.leaves(g)) > 1e-6  # not a zero gradient

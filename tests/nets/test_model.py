@@ -22,7 +22,7 @@ B = 2
 @pytest.fixture(scope="module")
 def net():
     graphdef, params, stats = model.init(jax.random.PRNGKey(0), CFG)
-    frames = jax.random.uniform(jax.random.PRNGKey(1), (B, CFG.window, CFG.height, CFG.width, 3))
+    frames = jax.random.uniform(jax.random.PRNGKey(1), (B, CFG.window_len, CFG.height, CFG.width, 3))
     run = jax.jit(functools.partial(model.apply, graphdef, carry_index=0))
     return graphdef, params, stats, frames, run
 
@@ -30,7 +30,7 @@ def net():
 def test_output_shapes_and_ranges(net):
     _, params, stats, frames, run = net
     out, new_stats, carry = run(params, st.stream_stats(stats, B), frames, model.init_carry(CFG, B), beta=0.5)
-    n, h, w = CFG.window, CFG.height, CFG.width
+    n, h, w = CFG.window_len, CFG.height, CFG.width
     assert len(out["depth"]) == CFG.num_scales
     for s, (d, disp) in enumerate(zip(out["depth"], out["disp"])):
         assert d.shape == (B, n, -(-h // 2**s), -(-w // 2**s), 1)

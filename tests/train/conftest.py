@@ -9,7 +9,7 @@ from jaxvo.train import pretrain
 
 # The tiny standard-objective runs of test_pretrain.py and test_resume_exact.py.
 STEPS = 30
-SET = ["train.objective=standard", "train.checkpoint_every=10"]
+SET = ["train.objective=naive", "train.checkpoint_every=10"]
 
 
 def run_cfg(steps, extra=()):

@@ -42,7 +42,7 @@ CFG = override(tiny(), [
 
 def _batch(cfg):
     m = cfg.model
-    n = m.window + cfg.train.stride
+    n = m.window_len + cfg.train.stride
     rng = np.random.default_rng(3)
     out = []
     for b in range(cfg.train.batch_size):
@@ -74,7 +74,7 @@ def _state_at_step(cfg):
 
 def _hand_update(st, batch, graphdef, cfg):
     """The reference step: split, halved rates, first-order Eq. 3 gradient, coupled-L2 Adam in NumPy."""
-    n = cfg.model.window
+    n = cfg.model.window_len
     d_i = {"images": batch["images"][:, :n], "K": batch["K"]}
     d_next = {"images": batch["images"][:, STRIDE:STRIDE + n], "K": batch["K"]}
     factor = 0.5 ** (STEP // HALVE)

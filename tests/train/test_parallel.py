@@ -28,7 +28,7 @@ SCRIPT = textwrap.dedent("""
     from jaxvo.train import parallel, pretrain, state as state_lib
 
     assert len(jax.devices()) == 2, jax.devices()
-    cfg = pretrain.step_config(override(tiny(), ["train.objective=standard"]))
+    cfg = pretrain.step_config(override(tiny(), ["train.objective=naive"]))
     mesh = parallel.make_mesh()
     graphdef, state = state_lib.create(cfg)
     state = parallel.replicate(state, mesh)
@@ -45,7 +45,7 @@ SCRIPT = textwrap.dedent("""
 def fixed_batch(cfg):
     """A deterministic random batch at the config's shapes."""
     rng = np.random.default_rng(0)
-    n, b = cfg.model.window + train_stride(cfg), cfg.train.batch_size
+    n, b = cfg.model.window_len + train_stride(cfg), cfg.train.batch_size
     images = rng.uniform(0, 1, (b, n, cfg.model.height, cfg.model.width, 3)).astype(np.float32)
     K = np.tile(np.array([[50.0, 0, 48], [0, 50, 16], [0, 0, 1]], np.float32), (b, 1, 1))
     return {"images": images, "K": K}
@@ -57,7 +57,7 @@ def test_two_device_step_matches_single_device(tmp_path, step):
     env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2", "JAX_PLATFORMS": "cpu"}
     proc = subprocess.Popen([sys.executable, "-c", SCRIPT, str(out), os.path.dirname(__file__)], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    cfg = pretrain.step_config(override(tiny(), ["train.objective=standard"]))
+    cfg = pretrain.step_config(override(tiny(), ["train.objective=naive"]))
     mesh = parallel.make_mesh()
     graphdef, state = state_lib.create(cfg)
     state, metrics = step(parallel.replicate(state, mesh), parallel.shard_batch(fixed_batch(cfg), mesh),

@@ -22,7 +22,7 @@ from jaxvo.train import checkpoint, parallel, pretrain
 from jaxvo.train import state as state_lib
 
 STEPS, HALF = 30, 20  # STEPS and SET as the shared `full_run` (conftest.py)
-SET = ["train.objective=standard", "train.checkpoint_every=10"]
+SET = ["train.objective=naive", "train.checkpoint_every=10"]
 
 
 def _cfg(steps, extra=()):
@@ -102,9 +102,9 @@ def test_load_pretrained_errors_name_the_directory(tmp_path):
 
 def test_config_mismatch_is_an_error_naming_the_fields(runs, capsys):
     with pytest.raises(ValueError, match=r"train\.lr.*model\.window|model\.window.*train\.lr"):
-        pretrain.pretrain(_cfg(STEPS, ["train.lr=0.5", "model.window=4"]), runs["full"], progress=False)
+        pretrain.pretrain(_cfg(STEPS, ["train.lr=0.5", "model.window_len=4"]), runs["full"], progress=False)
     # Through the CLI: exit 2 and one line; a finished run with more --steps is not a mismatch.
-    code = cli.main(["pretrain", "--config", "tiny", "--set", "train.objective=standard",
+    code = cli.main(["pretrain", "--config", "tiny", "--set", "train.objective=naive",
                      "--set", "train.lr=0.5", "--out", str(runs["full"]), "--no-progress"])
     assert code == 2 and "train.lr" in capsys.readouterr().err
     code = cli.main(["pretrain", "--config", "tiny", *sum([["--set", s] for s in SET], []),
@@ -120,7 +120,7 @@ def test_non_finite_batch_skips_the_update(runs, step):
     state = checkpoint.restore(mngr, target, sharding=parallel.replicated(mesh))
     mngr.close()
     before = jax.device_get(state)
-    n = cfg.model.window + train_stride(cfg)
+    n = cfg.model.window_len + train_stride(cfg)
     images = np.full((cfg.train.batch_size, n, cfg.model.height, cfg.model.width, 3), 0.5, np.float32)
     images[0, 1, 3, 4] = np.nan
     K = np.tile(np.array([[50.0, 0, 48], [0, 50, 16], [0, 0, 1]], np.float32), (cfg.train.batch_size, 1, 1))

@@ -25,7 +25,7 @@ STEPS, STOP = 30, 15  # checkpoints every 10: stopped between 10 and 20
 
 def run_cfg(steps):
     """The config of conftest.py's `full_run`."""
-    return override(tiny(), ["train.objective=standard", "train.checkpoint_every=10", f"train.steps={steps}"])
+    return override(tiny(), ["train.objective=naive", "train.checkpoint_every=10", f"train.steps={steps}"])
 
 
 class Interrupted(RuntimeError):

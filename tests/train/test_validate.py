@@ -68,7 +68,7 @@ def test_pretrain_logs_validation_rows_and_draws_the_curve(step, tmp_path):
     curve; the shared compiled step (conftest.py) serves, as validation is a loop-only setting."""
     from jaxvo.train import pretrain
 
-    cfg = config.override(config.tiny(), ["train.objective=standard", "train.checkpoint_every=10", "train.steps=4",
+    cfg = config.override(config.tiny(), ["train.objective=naive", "train.checkpoint_every=10", "train.steps=4",
                                           "train.val_every=2", "train.val_frames=12"])
     pretrain.pretrain(cfg, tmp_path / "run", progress=False, step=step)
     rows = [json.loads(line) for line in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
