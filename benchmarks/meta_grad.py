@@ -215,7 +215,7 @@ def window_pair(cfg, batch: int, cache: str | None) -> tuple[dict, dict, str]:
 
 def step_functions(cfg, graphdef) -> dict:
     """The four measured steps, each `f(params, state, d_i, d_next)`."""
-    task = Task(graphdef, cfg, beta=feature_beta(cfg), carry_index=0)
+    task = Task.bind(graphdef, cfg, beta=feature_beta(cfg), carry_index=0)
     meta = lambda fo: lambda p, s, d, dn: meta_value_and_grad(p, s, d, dn, task, alpha=cfg.meta.inner_lr, first_order=fo)[1]
     return {
         "forward": lambda p, s, d, dn: task_loss(p, s, d, task)[0],

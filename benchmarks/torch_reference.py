@@ -172,7 +172,7 @@ def _build(args):
 
     k1, k2 = jax.random.split(jax.random.PRNGKey(1))
     d_i, d_next = window(k1), window(k2)
-    task = Task(graphdef, cfg, beta=cfg.meta.beta, carry_index=0)
+    task = Task.bind(graphdef, cfg, beta=cfg.meta.beta, carry_index=0)
     alpha = cfg.meta.inner_lr
     jax_steps = {
         "forward": lambda: jax.jit(lambda p, s, d, _: task_loss(p, s, d, task)[0]),

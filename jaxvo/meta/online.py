@@ -56,7 +56,7 @@ import jax.flatten_util
 import jax.numpy as jnp
 import optax
 
-from jaxvo.config import Config, adapt_stride
+from jaxvo.config import Config, ModelConfig, adapt_stride
 from jaxvo.geometry import pose_vec_to_matrix
 from jaxvo.meta.objective import meta_value_and_grad, naive_value_and_grad
 from jaxvo.meta.task import StreamState, Task, initial_state, task_loss
@@ -197,16 +197,15 @@ def _outputs(pose: jax.Array, loss: jax.Array, aux: dict, update=0.0, inner=0.0)
             "align_drift": alignment_drift(aux)}
 
 
-def _check_window(window: dict, cfg: Config) -> None:
+def _check_window(window: dict, m: ModelConfig) -> None:
     """Asserts a batch-1 window at the model's resolution."""
-    m = cfg.model
     chex.assert_shape(window["images"], (1, m.window_len, m.height, m.width, 3))
     chex.assert_shape(window["K"], (1, 3, 3))
 
 
 def _frozen_step(state: OnlineState, window: dict, *, task: Task, **_) -> tuple[OnlineState, dict]:
     """`none`: a forward at the frozen theta."""
-    _check_window(window, task.cfg)
+    _check_window(window, task.model)
     loss, aux = task_loss(state.params, state.stream, window, task)
     stream = _select(_all_finite(aux["state"]), aux["state"], state.stream)
     return state._replace(stream=stream, step=state.step + 1), _outputs(aux["pose"], loss, aux)
@@ -214,7 +213,7 @@ def _frozen_step(state: OnlineState, window: dict, *, task: Task, **_) -> tuple[
 
 def _naive_step(state: OnlineState, window: dict, *, task: Task, opt, **_) -> tuple[OnlineState, dict]:
     """`naive` (Eq. 2): loss, gradient and poses from one forward on W_t at theta_t; then Adam."""
-    _check_window(window, task.cfg)
+    _check_window(window, task.model)
     (loss, aux), grads = naive_value_and_grad(state.params, state.stream, window, task)
     params, opt_state, skips, size = _update(opt, state, loss, grads, jnp.bool_(True))
     stream = _select(_all_finite(aux["state"]), aux["state"], state.stream)
@@ -224,7 +223,7 @@ def _naive_step(state: OnlineState, window: dict, *, task: Task, opt, **_) -> tu
 
 def _meta_step(state: OnlineState, window: dict, *, task: Task, opt, alpha, first_order) -> tuple[OnlineState, dict]:
     """`meta` (Eq. 3): D_i = previous window, D_{i+1} = W_t; poses from the outer forward at theta'."""
-    _check_window(window, task.cfg)
+    _check_window(window, task.model)
     first = state.step == 0
     d_i = _select(first, window, state.prev)
     (loss, aux), grads = meta_value_and_grad(state.params, state.stream, d_i, window, task, alpha=alpha,
@@ -287,7 +286,7 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
     """
     check_mode(cfg, online)
     rule = RULES[online]
-    task = Task(graphdef, cfg, beta=feature_beta(cfg), carry_index=adapt_stride(cfg) - 1)
+    task = Task.bind(graphdef, cfg, beta=feature_beta(cfg), carry_index=adapt_stride(cfg) - 1)
     body = functools.partial(rule.step, task=task, opt=online_optimizer(cfg) if rule.learns else None,
                              alpha=cfg.meta.inner_lr, first_order=bool(first_order) and rule.two_windows)
     functools.update_wrapper(body, body.func)

@@ -4,7 +4,7 @@ For a window of N frames the network predicts depth of every frame and `T_prev_c
 consecutive pair; each pair `(t - 1, t)` reconstructs `I_t` from `I_{t-1}` (Eq. 1) at every
 scale, MaskNet weighs the residual, and the losses of section 4.4 are averaged.
 
-With `cfg.meta.lstm_state == "window"` (the paper's reading) the ConvLSTM starts every window
+With `meta.lstm_state == "window"` (the paper's reading) the ConvLSTM starts every window
 from a zero state and the state passes through unchanged, so training and run time see the
 same N-frame histories; with `"stream"` the carry flows from window to window.
 """
@@ -17,7 +17,7 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from jaxvo.config import Config
+from jaxvo.config import Config, LossConfig, ModelConfig
 from jaxvo.geometry import inverse_warp, pose_vec_to_matrix, scale_intrinsics
 from jaxvo.losses import ScaleTerms, self_supervised_loss
 from jaxvo.nets import model
@@ -28,20 +28,33 @@ class Task:
     """What `L(theta, D)` needs besides theta, the state and the window: bound once, static.
 
     Frozen and hashable, so it is a static argument of `jit` and of the custom VJP of the exact
-    meta-gradient. Pretraining binds `beta = 1` (plain LayerNorm on the source domain); online
-    adaptation binds `meta.beta` and `carry_index = stride - 1`.
+    meta-gradient. It holds only the settings the loss reads (so runs that differ in anything
+    else, rates or schedules, bind equal tasks); `Task.bind` takes them from a full config.
+    Pretraining binds `beta = 1` (plain LayerNorm on the source domain); online adaptation binds
+    `meta.beta` and `carry_index = stride - 1`.
 
     Attributes:
         graphdef: network structure (from `model.init`).
-        cfg: configuration (model, loss and the `meta.align` / `meta.lstm_state` readings).
+        model: the network's config (window length and image size of the windows it takes).
+        loss: the loss weights and switches (section 4.4).
         beta: feature-alignment rate (1.0 = plain LayerNorm).
         carry_index: frame after which the stream state is handed to the next window.
+        align: `meta.align`, the unit of Eqs. 6-7 (`"window"` or `"frame"`).
+        lstm_state: `meta.lstm_state` (`"window"`: zero ConvLSTM state per window; `"stream"`).
     """
 
     graphdef: Any
-    cfg: Config
+    model: ModelConfig
+    loss: LossConfig
     beta: float
     carry_index: int
+    align: str = "window"
+    lstm_state: str = "window"
+
+    @classmethod
+    def bind(cls, graphdef, cfg: Config, *, beta: float, carry_index: int) -> Task:
+        """The task of `cfg`'s model, loss and `meta.align` / `meta.lstm_state` readings."""
+        return cls(graphdef, cfg.model, cfg.loss, beta, carry_index, cfg.meta.align, cfg.meta.lstm_state)
 
 
 class StreamState(NamedTuple):
@@ -76,13 +89,13 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
         `(loss, aux)`; aux holds `state` (the new StreamState), `pose` `(B, N - 1, 6)`,
         `depth` `(B, N, H, W, 1)` at full resolution, `observed` statistics and loss `terms`.
     """
-    graphdef, cfg, beta, carry_index = task.graphdef, task.cfg, task.beta, task.carry_index
+    graphdef, beta, carry_index = task.graphdef, task.beta, task.carry_index
     images, K = window["images"], window["K"]
     b, n, h, w, _ = images.shape
-    per_window = cfg.meta.lstm_state == "window"
+    per_window = task.lstm_state == "window"
     carry_in = jax.tree.map(jnp.zeros_like, state.carry) if per_window else state.carry
     out, stats, carry = model.apply(graphdef, params, state.stats, images, carry_in,
-                                    beta=beta, carry_index=carry_index, align=cfg.meta.align)
+                                    beta=beta, carry_index=carry_index, align=task.align)
     if per_window:
         carry = state.carry
     T_src_tgt = _pairs(pose_vec_to_matrix(out["pose"]))  # T_{t-1 <- t}, (B (N-1), 4, 4)
@@ -99,13 +112,13 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
 
     masks = [None] * len(pyramid)
     observed = dict(out["observed"])
-    if cfg.loss.use_mask:
+    if task.loss.use_mask:
         target = _pairs(images[:, 1:])
         # No stop_gradient on the mask's input: the loss stays one differentiable function of
         # theta, so its gradient (and the exact meta-gradient) is the true one.
         inputs = jnp.concatenate([target, warped_full, jnp.abs(warped_full - target)], -1)
         mask_out, stats = model.apply_mask(graphdef, params, stats, inputs.reshape(b, n - 1, h, w, 9),
-                                           beta=beta, carry_index=carry_index, align=cfg.meta.align)
+                                           beta=beta, carry_index=carry_index, align=task.align)
         masks = [_pairs(m) for m in mask_out["mask"]]
         observed.update(mask_out["observed"])
 
@@ -113,7 +126,7 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
         ScaleTerms(_pairs(img[:, 1:]), warped, valid, mask, _pairs(disp[:, 1:]))
         for (img, warped, valid), mask, disp in zip(pyramid, masks, out["disp"])
     ]
-    loss, terms = self_supervised_loss(scales, cfg.loss)
+    loss, terms = self_supervised_loss(scales, task.loss)
     aux = {"state": StreamState(stats, carry), "pose": out["pose"], "depth": out["depth"][0],
            "observed": observed, "terms": terms}
     return loss, aux

@@ -69,7 +69,7 @@ def step_fn(state: TrainState, batch: dict, *, cfg: Config, graphdef) -> tuple[T
     d_i, d_next = split_window(batch, cfg)
     stream = initial_state(state.source_stats, cfg, d_i["images"].shape[0])
     alpha = optim.inner_lr(cfg, state.step)
-    task = Task(graphdef, cfg, beta=1.0, carry_index=min(train_stride(cfg), cfg.model.window_len) - 1)
+    task = Task.bind(graphdef, cfg, beta=1.0, carry_index=min(train_stride(cfg), cfg.model.window_len) - 1)
     metrics = {}
     if cfg.train.objective == "meta":
         (loss, aux), grads = meta_value_and_grad(state.params, stream, d_i, d_next, task, alpha=alpha,

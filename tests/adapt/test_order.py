@@ -59,7 +59,7 @@ def _run(step, state, windows):
 
 
 def _loss_fn(world, cfg):
-    task = Task(world.graphdef, cfg, beta=feature_beta(cfg), carry_index=config.adapt_stride(cfg) - 1)
+    task = Task.bind(world.graphdef, cfg, beta=feature_beta(cfg), carry_index=config.adapt_stride(cfg) - 1)
     return jax.jit(functools.partial(task_loss, task=task)), jax.jit(jax.grad(functools.partial(task_loss, task=task), has_aux=True))
 
 
@@ -121,7 +121,7 @@ def _long_scan_state(world, cfg, windows, stride):
     """The stream state after `windows` windows `stride` apart, from one forward over all their
     frames as a single window, handed over after frame `windows * stride - 1`."""
     frames = (windows - 1) * stride + N
-    task = Task(world.graphdef, cfg, beta=feature_beta(cfg), carry_index=windows * stride - 1)
+    task = Task.bind(world.graphdef, cfg, beta=feature_beta(cfg), carry_index=windows * stride - 1)
     _, aux = jax.jit(functools.partial(task_loss, task=task))(world.params, initial_state(world.stats, cfg, 1),
                                                          world.window(0, frames))
     return aux["state"]

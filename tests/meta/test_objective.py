@@ -77,7 +77,7 @@ def _f64_problem(variant="full"):
         state = initial_state(stats, cfg, 1)
         state = jax.tree.map(lambda x: jnp.asarray(x, jnp.float64), state)
         d_i, d_next = _windows(jnp.float64)
-        task = Task(graphdef, cfg, beta=0.5, carry_index=0)
+        task = Task.bind(graphdef, cfg, beta=0.5, carry_index=0)
         # The reference: the hand-built objective, not meta_loss itself. Data and state are
         # arguments of the jitted functions, not captured constants: XLA would constant-fold
         # the SSIM filters over captured images, which makes the compile many times slower.
@@ -176,7 +176,7 @@ def test_meta_step_traces_once_and_gradients_are_finite():
     @jax.jit
     @chex.assert_max_traces(n=1)
     def step(params, state, d_i, d_next):
-        (loss, aux), g = meta_value_and_grad(params, state, d_i, d_next, Task(graphdef, cfg, beta=0.5, carry_index=0),
+        (loss, aux), g = meta_value_and_grad(params, state, d_i, d_next, Task.bind(graphdef, cfg, beta=0.5, carry_index=0),
                                              alpha=1e-4, first_order=False)
         new = jax.tree.map(lambda p, gi: p - 1e-4 * gi, params, g)
         return new, aux["inner"]["state"], loss, g
@@ -193,7 +193,7 @@ def test_naive_gradient_is_gradient_of_window_loss():
     graphdef, params, stats = model.init(jax.random.PRNGKey(2), MICRO.model)
     state = initial_state(stats, MICRO, 1)
     d_i, _ = _windows(jnp.float32)
-    task = Task(graphdef, MICRO, beta=0.5, carry_index=0)
+    task = Task.bind(graphdef, MICRO, beta=0.5, carry_index=0)
     (loss, aux), g = jax.jit(functools.partial(naive_value_and_grad, task=task))(params, state, d_i)
     # The reference: jax.grad of task_loss itself (one compile for value and gradient).
     (ref_loss, ref_aux), ref_g = jax.jit(jax.value_and_grad(

@@ -79,7 +79,7 @@ def _hand_update(st, batch, graphdef, cfg):
     d_next = {"images": batch["images"][:, STRIDE:STRIDE + n], "K": batch["K"]}
     factor = 0.5 ** (STEP // HALVE)
     alpha, lr = ALPHA * factor, LR * factor
-    task = Task(graphdef, cfg, beta=1.0, carry_index=STRIDE - 1)
+    task = Task.bind(graphdef, cfg, beta=1.0, carry_index=STRIDE - 1)
 
     @jax.jit
     def grads(params, source_stats, d_i, d_next):  # data as arguments: no constant folding of the SSIM filters
