@@ -55,6 +55,12 @@ class LossConfig:
     use_mask: bool = True  # MaskNet on/off
     # Channels of |I_hat - I|_1: "sum" is the paper's L1 norm (section 4.4), "mean" SfMLearner's code.
     l1: str = "sum"
+    # Peers' switches for small self-supervised VO (jaxvo/losses/reprojection.py), not the paper's:
+    # monodepth2's per-pixel minimum over the reconstructions from both neighbours (needs
+    # use_mask=False: it replaces the explainability mask), and its auto-masking of pixels the
+    # unwarped neighbour already explains.
+    min_reprojection: bool = False
+    automask: bool = False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -297,6 +303,9 @@ def validate(cfg: Config) -> Config:
     need(lo.ssim_window >= 1 and lo.ssim_window % 2 == 1, "loss.ssim_window", lo.ssim_window, "an odd size >= 1")
     for field in ("lambda_a", "lambda_r", "lambda_m"):
         need(getattr(lo, field) >= 0, f"loss.{field}", getattr(lo, field), "a weight >= 0")
+    need(not (lo.min_reprojection and lo.use_mask), "loss.min_reprojection", lo.min_reprojection,
+         "False with loss.use_mask=True (the minimum over both neighbours replaces MaskNet's mask: "
+         "set loss.use_mask=False)")
     need(me.inner_lr >= 0, "meta.inner_lr", me.inner_lr, "a rate >= 0")
     need(0.0 <= me.beta <= 1.0, "meta.beta", me.beta, "a rate in [0, 1]")
     need(0.0 <= me.source_momentum < 1.0, "meta.source_momentum", me.source_momentum, "a momentum in [0, 1)")
