@@ -106,6 +106,11 @@ class TrainConfig:
     val_every: int = 0
     val_seq: str = "11"
     val_frames: int = 120
+    # Augmentation of the pretraining windows (jaxvo/data/augment.py; issue 12, not the paper's):
+    # photometric jitter strength (monodepth2: 0.2), flip and time-reversal probabilities.
+    aug_jitter: float = 0.0
+    aug_flip: float = 0.0
+    aug_reverse: float = 0.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -315,6 +320,9 @@ def validate(cfg: Config) -> Config:
     need(0.0 <= t.adam_b2 < 1.0, "train.adam_b2", t.adam_b2, "a momentum in [0, 1)")
     need(t.weight_decay >= 0, "train.weight_decay", t.weight_decay, "a decay >= 0")
     need(t.batch_size >= 1, "train.batch_size", t.batch_size, "at least 1 window")
+    need(0.0 <= t.aug_jitter < 1.0, "train.aug_jitter", t.aug_jitter, "a strength in [0, 1)")
+    for field in ("aug_flip", "aug_reverse"):
+        need(0.0 <= getattr(t, field) <= 1.0, f"train.{field}", getattr(t, field), "a probability in [0, 1]")
     need(t.steps >= 0, "train.steps", t.steps, "a step count >= 0")
     need(t.stride >= 0, "train.stride", t.stride, "0 (N - 1, disjoint pairs) or a frame count >= 1")
     need(t.checkpoint_every >= 0, "train.checkpoint_every", t.checkpoint_every, "a step count >= 0")

@@ -25,6 +25,7 @@ import jax.numpy as jnp
 import optax
 
 from jaxvo import data, records
+from jaxvo.data.augment import augmented
 from jaxvo.config import Config, train_stride
 from jaxvo.meta import Task, initial_state, meta_value_and_grad, naive_value_and_grad
 from jaxvo.modes import OBJECTIVES
@@ -38,7 +39,8 @@ from jaxvo.train.state import TrainState
 
 def step_config(cfg: Config) -> Config:
     """`cfg` without the loop-only fields, so runs differing only in those share one compile."""
-    train = dataclasses.replace(cfg.train, steps=0, checkpoint_every=0, seed=0, val_every=0, val_seq="", val_frames=0)
+    train = dataclasses.replace(cfg.train, steps=0, checkpoint_every=0, seed=0, val_every=0, val_seq="", val_frames=0,
+                                aug_jitter=0.0, aug_flip=0.0, aug_reverse=0.0)
     return dataclasses.replace(cfg, train=train, adapt=type(cfg.adapt)(), data=type(cfg.data)(), name="")
 
 
@@ -199,6 +201,9 @@ def pretrain(cfg: Config, run_dir, *, data_root=None, seqs=None, progress: bool 
         batches = data.random_windows(seq_list, cfg.model.window_len + train_stride(cfg),
                                       size=(cfg.model.height, cfg.model.width), batch_size=local_b,
                                       seed=seed, skip_batches=start)
+        t = cfg.train
+        batches = augmented(batches, seed=seed, start=start, jitter_strength=t.aug_jitter, flip_prob=t.aug_flip,
+                            reverse_prob=t.aug_reverse)
         every = max(cfg.train.checkpoint_every, 1)
         validate = _validator(cfg, graphdef, run_dir, progress) if cfg.train.val_every and jax.process_index() == 0 else None
         with data.prefetch(batches) as it, Progress(run_dir, start=start, total=total,

@@ -1,0 +1,78 @@
+"""Pretraining augmentation (issue 12), NumPy on the host, seeded per batch so runs resume exactly.
+
+Every transform acts on a whole window at once, the same for all its frames, because the loss
+compares the frames with one another:
+
+- **photometric jitter** (monodepth2's): brightness, contrast and saturation each scaled by a
+  factor drawn from `[1 - s, 1 + s]`, applied with probability 0.5 per window;
+- **horizontal flip**: the images mirrored and the principal point with them,
+  `c_x -> (W - 1) - c_x` (pixel centres at integers), a mirrored but valid world;
+- **time reversal**: the frame order reversed, a camera driving backwards through the same scene.
+
+All are off by default (`train.aug_*`) and in every preset.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+_LUMA = np.array([0.299, 0.587, 0.114], np.float32)
+
+
+def jitter(images: np.ndarray, brightness: float, contrast: float, saturation: float) -> np.ndarray:
+    """`(..., H, W, 3)` frames of one window in [0, 1], scaled around their grey levels, clipped."""
+    x = images * brightness
+    mean = np.mean(x @ _LUMA)  # the window's mean grey level
+    x = (x - mean) * contrast + mean
+    grey = (x @ _LUMA)[..., None]
+    x = (x - grey) * saturation + grey
+    return np.clip(x, 0.0, 1.0).astype(images.dtype)
+
+
+def flip(images: np.ndarray, K: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mirrors `(N, H, W, 3)` frames left-right; `K` `(3, 3)` follows (`c_x -> W - 1 - c_x`)."""
+    K = K.copy()
+    K[0, 2] = images.shape[-2] - 1 - K[0, 2]
+    return images[..., ::-1, :].copy(), K
+
+
+def augment_batch(batch: dict, rng: np.random.Generator, *, jitter_strength: float = 0.0, flip_prob: float = 0.0,
+                  reverse_prob: float = 0.0) -> dict:
+    """One batch `{images (B, N, H, W, 3), K (B, 3, 3), ...}` with each window transformed.
+
+    Args:
+        batch: from `random_windows`.
+        rng: this batch's generator.
+        jitter_strength: s of the jitter factors `[1 - s, 1 + s]` (monodepth2: 0.2; 0: off).
+        flip_prob: probability of a horizontal flip per window.
+        reverse_prob: probability of reversing a window's frame order.
+    """
+    images, K = batch["images"].copy(), batch["K"].copy()
+    indices = batch["indices"].copy() if "indices" in batch else None
+    for b in range(images.shape[0]):
+        # Draw every number whatever the switches, so one switch does not reorder another's draws.
+        do_jitter, factors = rng.random() < 0.5, rng.uniform(1 - jitter_strength, 1 + jitter_strength, 3)
+        do_flip, do_reverse = rng.random() < flip_prob, rng.random() < reverse_prob
+        if jitter_strength > 0 and do_jitter:
+            images[b] = jitter(images[b], *factors)
+        if do_flip:
+            images[b], K[b] = flip(images[b], K[b])
+        if do_reverse:
+            images[b] = images[b, ::-1]
+            if indices is not None:
+                indices[b] = indices[b, ::-1]
+    out = dict(batch, images=images, K=K)
+    if indices is not None:
+        out["indices"] = indices
+    return out
+
+
+def augmented(batches, *, seed: int, start: int, jitter_strength: float, flip_prob: float, reverse_prob: float):
+    """Augments an iterator of batches; batch j (counting from 0 at step 0) draws from
+    `default_rng([seed, 0xA6, start + j])`, so a resumed run sees the same augmentation."""
+    if not (jitter_strength or flip_prob or reverse_prob):
+        yield from batches
+        return
+    for j, batch in enumerate(batches, start=start):
+        yield augment_batch(batch, np.random.default_rng([seed, 0xA6, j]), jitter_strength=jitter_strength,
+                            flip_prob=flip_prob, reverse_prob=reverse_prob)

@@ -1,0 +1,86 @@
+"""Pretraining augmentation: the flip keeps the camera model valid, reversal reverses, jitter is
+one transform per window, and the draws resume exactly."""
+
+
+import numpy as np
+import pytest
+
+from jaxvo import config
+from jaxvo.data.augment import augment_batch, augmented, flip, jitter
+
+
+def _batch(b=3, n=4, h=6, w=10, seed=0):
+    rng = np.random.default_rng(seed)
+    K = np.tile(np.array([[8.0, 0, 3.3], [0, 8.0, 2.5], [0, 0, 1]], np.float32), (b, 1, 1))
+    return {"images": rng.uniform(size=(b, n, h, w, 3)).astype(np.float32), "K": K,
+            "indices": np.tile(np.arange(n), (b, 1)), "seq": np.zeros(b, np.int64)}
+
+
+def test_flip_mirrors_the_image_and_the_camera():
+    """A point X projects with K to column u; its mirror image (-X) projects with the flipped K
+    to column W - 1 - u, where the flipped image holds the colour that was at u."""
+    h, w = 6, 10
+    img = np.arange(h * w * 3, dtype=np.float32).reshape(1, h, w, 3)
+    K = np.array([[8.0, 0, 3.3], [0, 8.0, 2.5], [0, 0, 1]])
+    out, K2 = flip(img, K)
+    X = np.array([0.25, 0.1, 2.0])  # projects to column 8 * 0.125 + 3.3 = 4.3
+    u = (K @ X)[0] / X[2]
+    u_mirror = (K2 @ (X * [-1, 1, 1]))[0] / X[2]
+    np.testing.assert_allclose(u_mirror, w - 1 - u)
+    np.testing.assert_array_equal(out[0, :, w - 1 - 4], img[0, :, 4])
+    assert K[0, 2] == 3.3  # the input is not modified
+
+
+def test_reversal_reverses_frames_and_indices_and_flip_only_touches_flipped_windows():
+    batch = _batch()
+    out = augment_batch(batch, np.random.default_rng(0), reverse_prob=1.0)
+    np.testing.assert_array_equal(out["images"], batch["images"][:, ::-1])
+    np.testing.assert_array_equal(out["indices"], batch["indices"][:, ::-1])
+    np.testing.assert_array_equal(out["K"], batch["K"])
+    out = augment_batch(batch, np.random.default_rng(0), flip_prob=1.0)
+    np.testing.assert_array_equal(out["images"], batch["images"][:, :, :, ::-1])
+    np.testing.assert_allclose(out["K"][:, 0, 2], 10 - 1 - 3.3, rtol=1e-6)
+    none = augment_batch(batch, np.random.default_rng(0))
+    for k in batch:
+        np.testing.assert_array_equal(none[k], batch[k])
+
+
+def test_jitter_by_hand_and_one_transform_per_window():
+    x = np.full((2, 1, 1, 3), 0.4, np.float32)
+    x[1] = 0.2
+    np.testing.assert_allclose(jitter(x, 1.0, 1.0, 1.0), x)
+    np.testing.assert_allclose(jitter(x, 1.5, 1.0, 1.0), 1.5 * x, rtol=1e-6)  # grey pixels: brightness only
+    # contrast 2 around the window's mean grey 0.3 (not per frame): 0.4 -> 0.5, 0.2 -> 0.1
+    np.testing.assert_allclose(jitter(x, 1.0, 2.0, 1.0)[:, 0, 0, 0], [0.5, 0.1], rtol=1e-6)
+    colour = np.array([[[[0.8, 0.2, 0.2]]]], np.float32)
+    grey = colour @ np.array([0.299, 0.587, 0.114], np.float32)
+    np.testing.assert_allclose(jitter(colour, 1.0, 1.0, 0.0), np.repeat(grey[..., None], 3, -1), rtol=1e-6)
+    assert jitter(np.ones((1, 1, 1, 3), np.float32), 1.5, 1.0, 1.0).max() == 1.0  # clipped
+
+
+def test_augmented_stream_resumes_exactly():
+    batches = [_batch(seed=i) for i in range(6)]
+    kw = dict(seed=3, jitter_strength=0.2, flip_prob=0.5, reverse_prob=0.5)
+    full = list(augmented(iter(batches), start=0, **kw))
+    resumed = list(augmented(iter(batches[2:]), start=2, **kw))
+    for a, b in zip(full[2:], resumed):
+        np.testing.assert_array_equal(a["images"], b["images"])
+        np.testing.assert_array_equal(a["K"], b["K"])
+    assert any(not np.array_equal(a["images"], b["images"]) for a, b in zip(full, batches))
+    off = list(augmented(iter(batches), seed=3, start=0, jitter_strength=0.0, flip_prob=0.0, reverse_prob=0.0))
+    assert all(a is b for a, b in zip(off, batches))
+
+
+@pytest.mark.parametrize("item, message", [
+    ("train.aug_flip=1.5", "train.aug_flip=1.5: expected a probability in [0, 1]"),
+    ("train.aug_jitter=-0.1", "train.aug_jitter=-0.1: expected a strength in [0, 1)"),
+])
+def test_augmentation_settings_are_checked(item, message):
+    with pytest.raises(ValueError, match=message.replace("[", r"\[").replace("(", r"\(").replace(")", r"\)")):
+        config.override(config.tiny(), [item])
+
+
+def test_augmentation_is_off_in_every_preset():
+    for name, preset in config.PRESETS.items():
+        t = preset().train
+        assert (t.aug_jitter, t.aug_flip, t.aug_reverse) == (0.0, 0.0, 0.0), name
