@@ -89,10 +89,11 @@ def setup(doc: str, seeds: str = "0,1,2", add_arguments=None) -> Setup:
 
 
 def run(s: Setup, name: str, title: str, rows: list[compare.Row], targets: list[compare.Target],
-        models: list[str], *, notes: str = "") -> list[dict]:
-    """Pretrains `models` for the seeds, runs the table, writes results; returns the summary."""
+        models: list[str], *, notes: str = "", pretrain: bool = True) -> list[dict]:
+    """Pretrains `models` for the seeds (unless `pretrain=False`: the checkpoints on disk as they
+    are), runs the table, writes results; returns the summary."""
     t0 = time.perf_counter()
-    if not s.collect:
+    if not s.collect and pretrain:
         for seed in s.seeds:
             for model in models:
                 zoo.pretrain_model(model, seed, base=s.config, progress=s.progress)

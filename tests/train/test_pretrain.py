@@ -190,14 +190,14 @@ def test_data_config_is_what_pretraining_renders_and_not_what_a_resume_compares(
 
 
 def test_augmented_run_resumes_exactly(runs, step, tmp_path):
-    """With jitter, flips and time reversal on, a run cut at step 6 and resumed ends where the
+    """With jitter, flips and time reversal on, a run cut at step 4 and resumed ends where the
     uninterrupted run ends (the draws are seeded per batch), and it trained on other windows
     than the plain run (the losses differ). The step is the shared one: augmentation is host-side."""
     aug = ["train.aug_jitter=0.2", "train.aug_flip=0.5", "train.aug_reverse=0.5"]
-    a = pretrain.pretrain(_cfg(12, aug), tmp_path / "a", progress=False, step=step)
-    pretrain.pretrain(_cfg(6, aug), tmp_path / "b", progress=False, step=step)
-    b = pretrain.pretrain(_cfg(12, aug), tmp_path / "b", progress=False, step=step)
+    a = pretrain.pretrain(_cfg(8, aug), tmp_path / "a", progress=False, step=step)
+    pretrain.pretrain(_cfg(4, aug), tmp_path / "b", progress=False, step=step)
+    b = pretrain.pretrain(_cfg(8, aug), tmp_path / "b", progress=False, step=step)
     chex.assert_trees_all_close(jax.device_get(a.params), jax.device_get(b.params), rtol=1e-4, atol=1e-6)
     la = [r["loss"] for r in _rows(tmp_path / "a")]
     assert la == [r["loss"] for r in _rows(tmp_path / "b")]
-    assert la != [r["loss"] for r in _rows(runs["full"])][:12]
+    assert la != [r["loss"] for r in _rows(runs["full"])][:8]

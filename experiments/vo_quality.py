@@ -1,0 +1,50 @@
+"""Issue 12's table: the learned VO against the classical baseline on unseen target domains.
+
+Three driving sequences from three target presets (town_fog, town_dusk, town_photo; sequence
+09, never in pretraining: the source is town_sunny 00-08) and one TUM-layout indoor sequence
+(room_fr2desk 00), each with the classical baseline at the model's size and at the preset's
+native size, and the learned model frozen, with naive online learning and with meta online
+learning.
+
+    python experiments/vo_quality.py --config configs/cpu_vo.py --seeds 0 --frames 600
+    python experiments/vo_quality.py --config configs/cpu_vo.py --seeds 0 --no-pretrain   # the latest checkpoint as it is
+"""
+
+import common
+
+from jaxvo.data.synth import presets
+from jaxvo.run.compare import Row, Target
+
+DRIVING = ("town_fog", "town_dusk", "town_photo")
+INDOOR, INDOOR_FRAMES = "room_fr2desk", 300  # 10 s at 30 Hz
+
+
+def _options(p) -> None:
+    p.add_argument("--frames", type=int, default=600, help="frames per driving sequence (default 600)")
+    p.add_argument("--seq", default="09", help="driving sequence id of each target preset (default 09)")
+    p.add_argument("--no-indoor", action="store_true", help="leave out the TUM-layout indoor sequence")
+    p.add_argument("--no-pretrain", action="store_true",
+                   help="adapt from the checkpoints on disk as they are (a run still training: its latest step)")
+
+
+def main() -> None:
+    s = common.setup(__doc__, seeds="0", add_arguments=_options)
+    o = s.options
+    rows = [Row(label, s.ckpt("meta"), mode, columns=(("online", mode),))
+            for label, mode in (("learned, frozen", "none"), ("learned, naive online", "naive"),
+                                ("learned, meta online", "meta"))]
+    h, w = s.size
+    targets = [Target(p, o.seq, o.frames, s.size) for p in DRIVING]
+    rows += s.classical_rows(targets, presets.get(DRIVING[0]).size)
+    if not o.no_indoor:
+        # Rendered at 4:3 and resized to the model's size by the loader, as real TUM frames would be.
+        targets.append(Target(INDOOR, "00", INDOOR_FRAMES, (max(h, 96), max(h, 96) * 4 // 3)))
+    common.run(s, "vo_quality", f"Issue 12: learned VO vs classical, town_sunny 00-08 -> {', '.join(t.name for t in targets)}",
+               rows, targets, ["meta"], pretrain=not o.no_pretrain,
+               notes="Segment lengths per sequence are in the protocol line (a quarter and a half of each "
+                     "path, as the driving sequences are shorter than the devkit's 100 m - 800 m). The classical "
+                     "rows process each sequence at the size their label names.")
+
+
+if __name__ == "__main__":
+    main()
