@@ -1,4 +1,4 @@
-"""The package's dependency direction (docs/architecture.md), read from the source with `ast`.
+"""The package's dependency direction (README, "The model, as code"), read from the source with `ast`.
 
 Every `import` counts, at module level or inside a function, so a lazy import cannot hide a
 circle or a layer violation.
