@@ -11,7 +11,7 @@ import ast
 import dataclasses
 from typing import Any
 
-from jaxvo.modes import OBJECTIVES, ONLINE_MODES, OPTIMIZERS, RENAMED
+from jaxvo.modes import OBJECTIVES, ONLINE_MODES, OPTIMIZERS
 
 
 @dataclasses.dataclass(frozen=True)
@@ -216,6 +216,8 @@ LEGACY = {
 # Fields renamed after models were saved: (section, old name) -> new name. Records read back
 # with the new name (one word per concept: `window` is a window D_i, `window_len` its N).
 RENAMED_FIELDS = {("model", "window"): "window_len"}
+# Values renamed likewise: (section, field) -> {old value: new value}.
+RENAMED_VALUES = {("train", "objective"): {"standard": "naive"}}
 
 
 # Sections added after models were saved that do not change what a model means: a record
@@ -241,7 +243,7 @@ def from_dict(d: dict) -> Config:
         for (section, field), value in LEGACY.items():
             if section == f.name and field not in vals:
                 vals[field] = value
-        for (section, field), renamed in RENAMED.items():
+        for (section, field), renamed in RENAMED_VALUES.items():
             if section == f.name and vals.get(field) in renamed:
                 vals[field] = renamed[vals[field]]
         sections[f.name] = cls(**vals)
@@ -283,7 +285,7 @@ def validate(cfg: Config) -> Config:
 
     for (section, field), choices in _CHOICES.items():
         value = getattr(getattr(cfg, section), field)
-        new = RENAMED.get((section, field), {}).get(value)
+        new = RENAMED_VALUES.get((section, field), {}).get(value)
         need(value in choices, f"{section}.{field}", value,
              "one of " + ", ".join(map(repr, choices)) + (f" ({value!r} is now {new!r})" if new else ""))
     from jaxvo.nets.encoders import names as encoders  # JAX-free: lists jaxvo/nets/encoders/

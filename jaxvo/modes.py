@@ -7,9 +7,9 @@ the jitted steps (`jaxvo.meta.online`) and the tables (`jaxvo.run.demo`) all rea
 ONLINE_MODES = ("none", "naive", "meta")  # frozen; Eq. 2; Eq. 3
 # train.objective: one word per loss, shared with the online rules. "naive" is the loss alone,
 # L(theta, D) (the paper's "standard" pretraining and its "naive" online learning, Eq. 2);
-# "meta" is Eq. 3 in both. Records written before the one name said "standard".
+# "meta" is Eq. 3 in both. Records written before the one name said "standard"
+# (`jaxvo.config.RENAMED_VALUES`).
 OBJECTIVES = ("meta", "naive")
-RENAMED = {("train", "objective"): {"standard": "naive"}}  # (section, field): {old value: new}
 OPTIMIZERS = ("sgd", "adam")  # adapt.optimizer: Eq. 2 / Eq. 3's plain step, or Adam at adapt.lr
 
 

@@ -47,6 +47,15 @@ def masked_mean(values: jax.Array, weights: jax.Array) -> jax.Array:
     return jnp.sum(values * weights) / (jnp.sum(weights) + _EPS)
 
 
+def pixel_terms(target: jax.Array, image: jax.Array, *, window: int = 5, l1: str = "sum") -> tuple[jax.Array, jax.Array]:
+    """Per-pixel `|I_hat - I|_1` (channels summed or averaged as `l1`) and `(1 - SSIM) / 2`
+    (clipped to [0, 1], averaged over channels), each `(B, H, W, 1)`."""
+    reduce = jnp.sum if l1 == "sum" else jnp.mean
+    err_l1 = reduce(jnp.abs(image - target), axis=-1, keepdims=True)
+    dssim = jnp.mean(jnp.clip((1.0 - ssim(image, target, window=window)) / 2.0, 0.0, 1.0), axis=-1, keepdims=True)
+    return err_l1, dssim
+
+
 def appearance_loss(
     target: ArrayLike,
     warped: ArrayLike,
@@ -82,9 +91,7 @@ def appearance_loss(
     chex.assert_rank([target, warped, valid], 4)
     if l1 not in ("sum", "mean"):
         raise ValueError(f"loss.l1={l1!r}: expected 'sum' or 'mean'")
-    reduce = jnp.sum if l1 == "sum" else jnp.mean
-    l1 = reduce(jnp.abs(warped - target), axis=-1, keepdims=True)
-    dssim = jnp.mean(jnp.clip((1.0 - ssim(warped, target, window=window)) / 2.0, 0.0, 1.0), axis=-1, keepdims=True)
+    l1, dssim = pixel_terms(target, warped, window=window, l1=l1)
     weighted_l1 = l1 if mask is None else mask * l1
     loss = (1.0 - alpha_s) * masked_mean(weighted_l1, valid) + alpha_s * masked_mean(dssim, valid)
     if mask is not None:

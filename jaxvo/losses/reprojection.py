@@ -20,7 +20,7 @@ import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
-from jaxvo.losses.photometric import masked_mean, ssim
+from jaxvo.losses.photometric import masked_mean, pixel_terms
 
 _LARGE = 1e4  # error of a candidate that is out of view (any real error is below 2)
 
@@ -30,9 +30,7 @@ def photometric_error(target: ArrayLike, image: ArrayLike, *, alpha_s: float = 0
     """Per-pixel `pe(I_hat, I)`, `(B, H, W, 1)`, of `(B, H, W, 3)` images in [0, 1]."""
     target, image = jnp.asarray(target), jnp.asarray(image)
     chex.assert_rank([target, image], 4)
-    reduce = jnp.sum if l1 == "sum" else jnp.mean
-    err_l1 = reduce(jnp.abs(image - target), axis=-1, keepdims=True)
-    dssim = jnp.mean(jnp.clip((1.0 - ssim(image, target, window=window)) / 2.0, 0.0, 1.0), axis=-1, keepdims=True)
+    err_l1, dssim = pixel_terms(target, image, window=window, l1=l1)
     return (1.0 - alpha_s) * err_l1 + alpha_s * dssim
 
 

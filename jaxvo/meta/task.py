@@ -106,7 +106,7 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
         img = images if s == 0 else jax.image.resize(images, (b, n, hs, ws, 3), "linear")
         Ks = jnp.repeat(scale_intrinsics(K, ws / w, hs / h), n - 1, axis=0)
         warped, valid = inverse_warp(_pairs(img[:, :-1]), _pairs(depth[:, 1:]), T_src_tgt, Ks)
-        pyramid.append((img, warped, valid))
+        pyramid.append((img, warped, valid, Ks))
         if s == 0:
             warped_full = warped
 
@@ -123,12 +123,12 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
         observed.update(mask_out["observed"])
 
     if task.loss.min_reprojection:
-        scales = [_both_neighbours(img, warped, valid, depth, disp, T_src_tgt, K, (h, w))
-                  for (img, warped, valid), depth, disp in zip(pyramid, out["depth"], out["disp"])]
+        scales = [_both_neighbours(img, warped, valid, depth, disp, T_src_tgt, Ks)
+                  for (img, warped, valid, Ks), depth, disp in zip(pyramid, out["depth"], out["disp"])]
     else:
         scales = [
             ScaleTerms(_pairs(img[:, 1:]), warped, valid, mask, _pairs(disp[:, 1:]), source=_pairs(img[:, :-1]))
-            for (img, warped, valid), mask, disp in zip(pyramid, masks, out["disp"])
+            for (img, warped, valid, _), mask, disp in zip(pyramid, masks, out["disp"])
         ]
     loss, terms = self_supervised_loss(scales, task.loss)
     aux = {"state": StreamState(stats, carry), "pose": out["pose"], "depth": out["depth"][0],
@@ -136,7 +136,7 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
     return loss, aux
 
 
-def _both_neighbours(img, warped_prev, valid_prev, depth, disp, T_src_tgt, K, size) -> ScaleTerms:
+def _both_neighbours(img, warped_prev, valid_prev, depth, disp, T_src_tgt, Ks) -> ScaleTerms:
     """`loss.min_reprojection`'s terms of one scale: every frame `t` of the window rebuilt from
     `t - 1` (the pair's forward warp, given) and from `t + 1` (warped with `T_{t+1 <- t}`, the
     inverse of the next pair's pose); a frame without that neighbour gets `valid = 0` there.
@@ -144,10 +144,9 @@ def _both_neighbours(img, warped_prev, valid_prev, depth, disp, T_src_tgt, K, si
     Args:
         img: `(B, N, h, w, 3)` the window at this scale; depth, disp `(B, N, h, w, 1)`.
         warped_prev, valid_prev: `(B (N - 1), h, w, C)` frames 1..N-1 rebuilt from their previous.
-        T_src_tgt: `(B (N - 1), 4, 4)` `T_{t-1 <- t}`; K `(B, 3, 3)` at `size` = (H, W).
+        T_src_tgt: `(B (N - 1), 4, 4)` `T_{t-1 <- t}`; Ks `(B (N - 1), 3, 3)` at this scale.
     """
-    b, n, hs, ws, _ = img.shape
-    Ks = jnp.repeat(scale_intrinsics(K, ws / size[1], hs / size[0]), n - 1, axis=0)
+    b, n = img.shape[:2]
     warped_next, valid_next = inverse_warp(_pairs(img[:, 1:]), _pairs(depth[:, :-1]), inverse(T_src_tgt), Ks)
 
     def per_frame(prev, nxt, like):  # (B (N-1), ...) each -> (B N, 2, ...)
@@ -156,11 +155,10 @@ def _both_neighbours(img, warped_prev, valid_prev, depth, disp, T_src_tgt, K, si
         nxt = jnp.concatenate([nxt.reshape((b, n - 1) + nxt.shape[1:]), pad], axis=1)
         return jnp.stack([prev, nxt], axis=2).reshape((b * n, 2) + like.shape[2:])
 
-    ones = jnp.ones_like(disp)
     return ScaleTerms(
         target=img.reshape((b * n,) + img.shape[2:]),
         warped=per_frame(warped_prev, warped_next, img),
-        valid=per_frame(valid_prev, valid_next, ones),
+        valid=per_frame(valid_prev, valid_next, disp),
         mask=None,
         disp=disp.reshape((b * n,) + disp.shape[2:]),
         source=per_frame(_pairs(img[:, :-1]), _pairs(img[:, 1:]), img),

@@ -100,7 +100,8 @@ def test_both_neighbours_rebuild_each_frame_from_its_previous_and_next():
     T = jnp.tile(jnp.eye(4)[None], (b * (n - 1), 1, 1))
     K = jnp.asarray([[[4.0, 0, W / 2], [0, 4.0, H / 2], [0, 0, 1]]])
     prev = img[:, :-1].reshape(-1, H, W, 3)  # a stand-in for the forward warps
-    terms = _both_neighbours(img, prev, jnp.ones((b * (n - 1), H, W, 1)), depth, 1.0 / depth, T, K, (H, W))
+    Ks = jnp.repeat(K, n - 1, axis=0)
+    terms = _both_neighbours(img, prev, jnp.ones((b * (n - 1), H, W, 1)), depth, 1.0 / depth, T, Ks)
     assert terms.warped.shape == (b * n, 2, H, W, 3) and terms.target.shape == (b * n, H, W, 3)
     v = np.asarray(terms.valid[..., 0]).reshape(n, 2, H, W)
     assert v[0, 0].max() == 0 and v[n - 1, 1].max() == 0 and v[1].min() == 1
