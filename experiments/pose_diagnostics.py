@@ -9,7 +9,9 @@ For each window start t (every `--every` frames) the frozen network predicts `T_
 rotations are compared as the Euler angles `(rx, ry, rz)` of jaxvo's convention
 (`R = Rz Ry Rx`; for a camera, rx is pitch, ry yaw, rz roll). The gradient check differentiates
 the multi-scale appearance loss of the first pair, at the network's own depth, with respect to
-the pose vector, and reports how often `-grad` has the sign of `truth - prediction`.
+the pose vector, and reports how often `-grad` has the sign of `truth - prediction`. The
+cross-correlation matrix (predicted axis against true axis) shows which true motion each output
+follows: a PoseNet that reads one cue has every row alike.
 """
 
 from __future__ import annotations
@@ -85,9 +87,11 @@ def main() -> None:
             big = np.abs(need) >= np.median(np.abs(need))
             row["grad_points_to_truth"] = float(np.mean(np.sign(-grads[big, k]) == np.sign(need[big])))
         rows.append(row)
+    names = ("rx", "ry", "rz", "tx", "ty", "tz")
+    cross = np.corrcoef(np.concatenate([pred, truth], axis=1).T)[:6, 6:]  # [predicted, true]
     if args.json:
         print(json.dumps({"ckpt": str(args.ckpt), "step": pre.step, "sequence": f"{args.preset}/{args.seq}",
-                          "windows": len(pred), "rows": rows}))
+                          "windows": len(pred), "rows": rows, "cross_corr": np.round(cross, 3).tolist()}))
         return
     print(f"{args.ckpt} (step {pre.step}) on {args.preset}/{args.seq}, {len(pred)} windows")
     print("| axis | truth std | pred std | corr | corr, |truth| < 0.5 deg | corr, larger | windows larger | -grad toward truth |")
@@ -97,6 +101,11 @@ def main() -> None:
         print(f"| {r['axis']} | {r['truth_std']:.4f} | {r['pred_std']:.4f} | {r['corr']:+.2f} | {fmt(r.get('corr_small'))} | "
               f"{fmt(r.get('corr_large'))} | {r.get('n_large', '')} | "
               + (f"{r['grad_points_to_truth']:.2f}" if "grad_points_to_truth" in r else "") + " |")
+    print("\nCorrelation of each predicted axis (rows) with each true axis (columns):")
+    print("| predicted | " + " | ".join(f"true {n}" for n in names) + " |")
+    print("|---|" + "---|" * 6)
+    for i, n in enumerate(names):
+        print(f"| {n} | " + " | ".join(f"{cross[i, j]:+.2f}" for j in range(6)) + " |")
 
 
 if __name__ == "__main__":

@@ -61,6 +61,11 @@ class LossConfig:
     # unwarped neighbour already explains.
     min_reprojection: bool = False
     automask: bool = False
+    # Epipolar term (jaxvo/losses/epipolar.py; SfMLearner++, Zhao et al. 2020): weight of the
+    # Sampson distance of KLT/RANSAC correspondences under the predicted pose (0: off), and the
+    # correspondences per pair (jaxvo/classical/correspondences.py).
+    lambda_e: float = 0.0
+    epipolar_matches: int = 64
 
 
 @dataclasses.dataclass(frozen=True)
@@ -308,11 +313,12 @@ def validate(cfg: Config) -> Config:
     need(m.norm_eps > 0, "model.norm_eps", m.norm_eps, "a positive epsilon")
     need(0.0 <= lo.alpha_s <= 1.0, "loss.alpha_s", lo.alpha_s, "a weight in [0, 1]")
     need(lo.ssim_window >= 1 and lo.ssim_window % 2 == 1, "loss.ssim_window", lo.ssim_window, "an odd size >= 1")
-    for field in ("lambda_a", "lambda_r", "lambda_m"):
+    for field in ("lambda_a", "lambda_r", "lambda_m", "lambda_e"):
         need(getattr(lo, field) >= 0, f"loss.{field}", getattr(lo, field), "a weight >= 0")
     need(not (lo.min_reprojection and lo.use_mask), "loss.min_reprojection", lo.min_reprojection,
          "False with loss.use_mask=True (the minimum over both neighbours replaces MaskNet's mask: "
          "set loss.use_mask=False)")
+    need(lo.epipolar_matches >= 8, "loss.epipolar_matches", lo.epipolar_matches, "at least 8 correspondences a pair")
     need(me.inner_lr >= 0, "meta.inner_lr", me.inner_lr, "a rate >= 0")
     need(0.0 <= me.beta <= 1.0, "meta.beta", me.beta, "a rate in [0, 1]")
     need(0.0 <= me.source_momentum < 1.0, "meta.source_momentum", me.source_momentum, "a momentum in [0, 1)")

@@ -126,6 +126,9 @@ def init_online_state(params, source_stats: dict, cfg: Config, *, online: str) -
     if rule.two_windows:
         prev = {"images": jnp.zeros((1, m.window_len, m.height, m.width, 3), jnp.float32),
                 "K": jnp.zeros((1, 3, 3), jnp.float32)}
+        if cfg.loss.lambda_e > 0:
+            prev["matches"] = jnp.zeros((1, m.window_len - 1, cfg.loss.epipolar_matches, 4), jnp.float32)
+            prev["match_weight"] = jnp.zeros((1, m.window_len - 1, cfg.loss.epipolar_matches), jnp.float32)
     state = OnlineState(params, opt_state, initial_state(source_stats, cfg, 1), prev,
                         jnp.zeros((), jnp.int32), jnp.zeros((), jnp.int32))
     # Fresh, distinct buffers: the step donates its state, and neither the caller's params nor

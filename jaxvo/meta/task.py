@@ -20,6 +20,7 @@ import jax.numpy as jnp
 from jaxvo.config import Config, LossConfig, ModelConfig
 from jaxvo.geometry import inverse, inverse_warp, pose_vec_to_matrix, scale_intrinsics
 from jaxvo.losses import ScaleTerms, self_supervised_loss
+from jaxvo.losses.epipolar import epipolar_loss
 from jaxvo.nets import model
 
 
@@ -82,7 +83,9 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
     Args:
         params: network parameters theta.
         state: stream state before the window.
-        window: `images` `(B, N, H, W, 3)` in [0, 1] and `K` `(B, 3, 3)` at that resolution.
+        window: `images` `(B, N, H, W, 3)` in [0, 1] and `K` `(B, 3, 3)` at that resolution;
+            with `loss.lambda_e > 0` also `matches` `(B, N - 1, M, 4)` and `match_weight`
+            `(B, N - 1, M)` of every pair (jaxvo/classical/correspondences.py).
         task: the network and static settings (`Task`).
 
     Returns:
@@ -131,6 +134,14 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
             for (img, warped, valid, _), mask, disp in zip(pyramid, masks, out["disp"])
         ]
     loss, terms = self_supervised_loss(scales, task.loss)
+    if task.loss.lambda_e > 0:
+        if "matches" not in window:
+            raise ValueError("loss.lambda_e > 0 needs the window's 'matches' and 'match_weight' "
+                             "(jaxvo.classical.correspondences.with_matches)")
+        epi = epipolar_loss(T_src_tgt, _pairs(window["matches"]), _pairs(window["match_weight"]),
+                            jnp.repeat(K, n - 1, axis=0))
+        loss = loss + task.loss.lambda_e * epi
+        terms = {**terms, "epipolar": epi}
     aux = {"state": StreamState(stats, carry), "pose": out["pose"], "depth": out["depth"][0],
            "observed": observed, "terms": terms}
     return loss, aux

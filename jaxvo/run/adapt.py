@@ -136,6 +136,8 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
     t_start = time.perf_counter()
     windows = stream_windows(seq, n, size=size, stride=stride, start=int(starts[host.windows])) \
         if host.windows < len(starts) else iter(())
+    matched = _matcher(cfg)
+    windows = map(matched, windows)  # on the prefetch thread
     try:
         with TrajectoryWriter(out_dir / "poses_kitti.txt", out_dir / "poses_tum.txt", append=bool(poses)) as writer, \
                 prefetch(windows, prefetch_buffer) as windows, \
@@ -146,7 +148,7 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
                 writer.write(poses[0], stamps[0])
             for k, win in enumerate(windows, start=host.windows):
                 t0 = time.perf_counter()
-                state, out = step(state, {"images": win["images"][None], "K": win["K"][None]})
+                state, out = step(state, _step_input(win))
                 rel = np.asarray(out["T_prev_cur"], np.float64)  # waits for the step
                 host.step_s.append(time.perf_counter() - t0)
                 host.losses.append(float(out["loss"]))
@@ -165,7 +167,7 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
                 tail = load_window(seq, np.arange(seq.num_frames - n, seq.num_frames), size)
                 frozen = make_step(graphdef, cfg, online="none")
                 t0 = time.perf_counter()
-                state, out = frozen(state, {"images": tail["images"][None], "K": tail["K"][None]})
+                state, out = frozen(state, _step_input(matched(tail)))
                 rel = np.asarray(out["T_prev_cur"], np.float64)
                 host.step_s.append(time.perf_counter() - t0)
                 left = seq.num_frames - 1 - last_end
@@ -222,3 +224,23 @@ def _cut_pose_files(out_dir: Path, count: int) -> np.ndarray:
                              f"{out_dir / 'state'}; run without --resume to start over")
         write_atomic(path, "".join(header + data[:count]))
     return read_kitti(kitti)
+
+
+def _matcher(cfg: Config):
+    """`window -> window` adding its pairs' `matches` / `match_weight` when the loss has an
+    epipolar term (`loss.lambda_e > 0`, jaxvo/classical/correspondences.py); else the identity."""
+    if cfg.loss.lambda_e <= 0:
+        return lambda win: win
+    from jaxvo.classical.correspondences import window_matches
+
+    def matched(win: dict) -> dict:
+        pts, w = window_matches(win["images"], win["K"], cfg.loss.epipolar_matches)
+        return {**win, "matches": pts, "match_weight": w}
+
+    return matched
+
+
+def _step_input(win: dict) -> dict:
+    """A window as the online step takes it: a batch of one."""
+    return {k: win[k][None] for k in ("images", "K", "matches", "match_weight") if k in win}
+

@@ -65,6 +65,8 @@ def replicate(tree, mesh: Mesh):
 
 
 def shard_batch(batch: dict, mesh: Mesh) -> dict:
-    """`{images, K}` of this process's NumPy batch as global arrays split over `('data',)`."""
+    """`{images, K}` (and `matches`, `match_weight` when present) of this process's NumPy batch
+    as global arrays split over `('data',)`."""
     sharding = batch_sharded(mesh)
-    return {k: jax.make_array_from_process_local_data(sharding, np.asarray(batch[k])) for k in ("images", "K")}
+    keys = [k for k in ("images", "K", "matches", "match_weight") if k in batch]
+    return {k: jax.make_array_from_process_local_data(sharding, np.asarray(batch[k])) for k in keys}

@@ -25,6 +25,7 @@ import jax.numpy as jnp
 import optax
 
 from jaxvo import data, records
+from jaxvo.classical.correspondences import with_matches
 from jaxvo.data.augment import augmented
 from jaxvo.config import Config, train_stride
 from jaxvo.meta import Task, initial_state, meta_value_and_grad, naive_value_and_grad
@@ -45,12 +46,17 @@ def step_config(cfg: Config) -> Config:
 
 
 def split_window(batch: dict, cfg: Config) -> tuple[dict, dict]:
-    """`(D_i, D_{i+1})` from `images` `(B, N + stride, H, W, 3)` and `K` `(B, 3, 3)`."""
+    """`(D_i, D_{i+1})` from `images` `(B, N + stride, H, W, 3)` and `K` `(B, 3, 3)` (and the
+    pairs' `matches` `(B, N + stride - 1, M, 4)` / `match_weight` when the batch has them)."""
     n, s = cfg.model.window_len, train_stride(cfg)
     images = batch["images"]
     chex.assert_rank(images, 5)
     chex.assert_axis_dimension(images, 1, n + s)
-    return {"images": images[:, :n], "K": batch["K"]}, {"images": images[:, s:s + n], "K": batch["K"]}
+    d_i, d_next = {"images": images[:, :n], "K": batch["K"]}, {"images": images[:, s:s + n], "K": batch["K"]}
+    for key in ("matches", "match_weight"):
+        if key in batch:
+            d_i[key], d_next[key] = batch[key][:, :n - 1], batch[key][:, s:s + n - 1]
+    return d_i, d_next
 
 
 def step_fn(state: TrainState, batch: dict, *, cfg: Config, graphdef) -> tuple[TrainState, dict]:
@@ -204,6 +210,8 @@ def pretrain(cfg: Config, run_dir, *, data_root=None, seqs=None, progress: bool 
         t = cfg.train
         batches = augmented(batches, seed=seed, start=start, jitter_strength=t.aug_jitter, flip_prob=t.aug_flip,
                             reverse_prob=t.aug_reverse)
+        if cfg.loss.lambda_e > 0:
+            batches = with_matches(batches, cfg.loss.epipolar_matches)
         every = max(cfg.train.checkpoint_every, 1)
         validate = _validator(cfg, graphdef, run_dir, progress) if cfg.train.val_every and jax.process_index() == 0 else None
         with data.prefetch(batches) as it, Progress(run_dir, start=start, total=total,

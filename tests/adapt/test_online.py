@@ -351,3 +351,15 @@ def test_a_fourth_rule_is_one_table_entry(adapt, world, tmp_path, monkeypatch):
     np.testing.assert_allclose(m["loss_mean"], frozen["loss_mean"], rtol=1e-5)
     assert m["online"] == "dry" and m["optimizer"] == CFG.adapt.optimizer and m["first_order"] is None
     assert all(u > 0 for u in m["update_norm"])  # the update is computed (and reported), not applied
+
+
+def test_epipolar_term_runs_online_with_matches_of_each_window(world, tmp_path):
+    """With `loss.lambda_e > 0` every run-time window carries its pairs' correspondences into
+    the step (meta keeps the previous window's too), and the run writes a pose per frame."""
+    cfg = config.override(CFG, ["loss.lambda_e=1.0", "loss.epipolar_matches=8"])
+    state = init_online_state(world.params, world.stats, cfg, online="meta")
+    assert state.prev["matches"].shape == (1, N - 1, 8, 4)
+    m = adapt_sequence(world.seq, cfg, world.graphdef, world.params, world.stats, online="meta", first_order=True,
+                       out_dir=tmp_path, progress=False)
+    assert m["frames"] == FRAMES and np.isfinite(m["loss_mean"]) and m["nonfinite_skips"] == 0
+    assert len(read_kitti(tmp_path / "poses_kitti.txt")) == FRAMES

@@ -201,3 +201,16 @@ def test_augmented_run_resumes_exactly(runs, step, tmp_path):
     la = [r["loss"] for r in _rows(tmp_path / "a")]
     assert la == [r["loss"] for r in _rows(tmp_path / "b")]
     assert la != [r["loss"] for r in _rows(runs["full"])][:8]
+
+
+def test_epipolar_run_trains_on_matched_batches_and_resumes_exactly(tmp_path):
+    """`loss.lambda_e > 0`: the batches carry the pairs' correspondences (computed on the host
+    after augmentation), the loss includes the term, and a run cut at step 3 and resumed ends
+    where the uninterrupted run ends."""
+    extra = ["loss.lambda_e=1.0", "loss.epipolar_matches=16", "train.aug_flip=0.5"]
+    a = pretrain.pretrain(_cfg(6, extra), tmp_path / "a", progress=False)
+    pretrain.pretrain(_cfg(3, extra), tmp_path / "b", progress=False)
+    b = pretrain.pretrain(_cfg(6, extra), tmp_path / "b", progress=False)
+    chex.assert_trees_all_close(jax.device_get(a.params), jax.device_get(b.params), rtol=1e-4, atol=1e-6)
+    la = [r["loss"] for r in _rows(tmp_path / "a")]
+    assert la == [r["loss"] for r in _rows(tmp_path / "b")] and np.all(np.isfinite(la))
