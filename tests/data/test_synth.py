@@ -86,6 +86,16 @@ def test_ensure_dataset_renders_once(tmp_path):
     assert json.loads(manifest.read_text())["renderer_version"] == synth.VERSION
     assert not [p for p in root.iterdir() if p.name.startswith(".tmp")]
     assert open_sequence("09", data_root=root).num_frames == 4
+    # A second process that found the sequence missing and rendered it meanwhile keeps the one
+    # committed first (the first process may be reading it): nothing is deleted or replaced.
+    from jaxvo.data.synth import generate
+
+    marker = root / "sequences" / "09" / "reader-was-here"
+    marker.write_text("")
+    generate.write_sequence("town_fog", root, "09", frames=4, size=SIZE, workers=1, overwrite=True,
+                            keep_complete=True)
+    assert marker.exists() and manifest.stat().st_mtime_ns == stamp
+    assert not [p for p in root.iterdir() if p.name.startswith(".tmp")]
 
 
 def test_cli_synth_writes_and_refuses_to_overwrite(tmp_path, capsys):

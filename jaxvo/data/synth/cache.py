@@ -56,7 +56,8 @@ def ensure_dataset(
     d = cache_root(root) / dataset_key(p.name, seed=seed, size=size, frames=frames)
     for s in seqs:
         if not (generate.sequence_dir(d, p, s) / "synth.json").is_file():
-            generate.write_sequence(p, d, s, frames=frames, size=size, seed=seed, workers=workers, progress=progress, overwrite=True)
+            generate.write_sequence(p, d, s, frames=frames, size=size, seed=seed, workers=workers, progress=progress, overwrite=True,
+                                    keep_complete=True)
     return d
 
 

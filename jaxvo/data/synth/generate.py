@@ -112,6 +112,7 @@ def _render_all(plan: render.Plan, jobs: list[tuple], workers: int, progress: bo
 def write_sequence(
     preset: presets.Preset | str, out: str | os.PathLike, seq: str = "00", *, frames: int | None = None, size: tuple[int, int] | None = None,
     seed: int = 0, workers: int | None = None, progress: bool = False, overwrite: bool = False,
+    keep_complete: bool = False,
 ) -> Path:
     """Renders one sequence of `preset` into the dataset root `out`.
 
@@ -125,6 +126,9 @@ def write_sequence(
         workers: render processes (default: all cores; <= 1 renders in this process).
         progress: show a tqdm bar.
         overwrite: replace an existing sequence (otherwise that is a ValueError).
+        keep_complete: with `overwrite`, replace only an incomplete sequence: one that another
+            process completed while this one rendered is kept as it is (the render cache:
+            two processes filling it at once must not delete what the other is reading).
 
     Returns:
         the sequence directory.
@@ -149,6 +153,8 @@ def write_sequence(
             "render_ms_per_frame_median": float(np.median(times)), "wall_s": round(wall, 3), **extra,
         }
         (d / "synth.json").write_text(json.dumps(manifest, indent=1) + "\n")
+        if keep_complete and (final / "synth.json").is_file():  # another process finished first
+            return final
         if final.exists():  # overwrite
             shutil.rmtree(final)
         final.parent.mkdir(parents=True, exist_ok=True)
