@@ -1,7 +1,7 @@
 """Epipolar loss: the Sampson distance of tracked correspondences under the predicted pose.
 
 A peer's switch for small self-supervised VO, not the paper's (`loss.lambda_e`, 0 in every
-preset but `cpu_vo`): SfMLearner++ (Prasad & Bhowmick, 2018) and Zhao et al. (CVPR 2020) add
+preset): SfMLearner++ (Prasad & Bhowmick, 2018) and Zhao et al. (CVPR 2020) add
 two-view epipolar geometry of classical matches to the photometric loss. It needs no labels and
 no depth; it constrains the rotation and the direction of translation directly, which the
 photometric loss teaches a small PoseNet slowly (issue 12: after thousands of steps the

@@ -139,7 +139,7 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
             raise ValueError("loss.lambda_e > 0 needs the window's 'matches' and 'match_weight' "
                              "(jaxvo.classical.correspondences.with_matches)")
         epi = epipolar_loss(T_src_tgt, _pairs(window["matches"]), _pairs(window["match_weight"]),
-                            jnp.repeat(K, n - 1, axis=0))
+                            pyramid[0][3])  # the full-resolution intrinsics of every pair
         loss = loss + task.loss.lambda_e * epi
         terms = {**terms, "epipolar": epi}
     aux = {"state": StreamState(stats, carry), "pose": out["pose"], "depth": out["depth"][0],
