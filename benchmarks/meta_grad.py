@@ -10,7 +10,8 @@ Prints JSON lines, each with the machine, versions and shapes:
     `train`             `grad L(theta, D_i)` (loss + grad, Eq. 2);
     `meta_first_order`  grad of Eq. 3 with the inner gradient stopped;
     `meta_exact`        grad of Eq. 3 through the inner gradient (Hessian-vector products);
-  with the compile time (trace + lower + compile), the median step time over `--runs` runs after
+  with the compile time `compile_s` (and its parts `trace_s`, `lower_s`, `xla_compile_s`:
+  Python tracing to a jaxpr, lowering to StableHLO, XLA's compile), the median step time over `--runs` runs after
   compile and one warm-up (`block_until_ready`), FLOPs, achieved GFLOP/s and fraction of peak,
   and memory (below);
 - `bwd`: `train` minus `forward` (time and FLOPs), the backward pass; the issue's target is a
@@ -231,8 +232,13 @@ def measure(name: str, fn, inputs: tuple, runs: int) -> tuple[dict, object]:
     with PeakRSS() as compile_mem:
         t0 = time.perf_counter()
         traced = jax.jit(fn).trace(*inputs)
-        compiled = traced.lower().compile()
-        compile_s = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        lowered = traced.lower()
+        t2 = time.perf_counter()
+        compiled = lowered.compile()
+        t3 = time.perf_counter()
+        compile_s = t3 - t0
+        del lowered
     flops = xla_flops(compiled)
     fma = fma_flops(traced.jaxpr.jaxpr)
     del traced
@@ -251,7 +257,8 @@ def measure(name: str, fn, inputs: tuple, runs: int) -> tuple[dict, object]:
             times.append(time.perf_counter() - t0)
     med = statistics.median(times)
     row = {
-        "bench": "meta_grad", "step": name, "compile_s": round(compile_s, 3), "first_run_s": round(first_s, 4),
+        "bench": "meta_grad", "step": name, "compile_s": round(compile_s, 3),
+        "trace_s": round(t1 - t0, 3), "lower_s": round(t2 - t1, 3), "xla_compile_s": round(t3 - t2, 3), "first_run_s": round(first_s, 4),
         "median_s": round(med, 5), "min_s": round(min(times), 5), "max_s": round(max(times), 5), "runs": runs,
         "gflops_xla": round(flops / 1e9, 4), "gflops_fma": round(fma / 1e9, 4),
         "gflop_s_xla": round(flops / med / 1e9, 3), "gflop_s_fma": round(fma / med / 1e9, 3),

@@ -66,6 +66,10 @@ class LossConfig:
     # correspondences per pair (jaxvo/classical/correspondences.py).
     lambda_e: float = 0.0
     epipolar_matches: int = 64
+    # SC-SfMLearner's geometry-consistency term (jaxvo/losses/depth_consistency.py; Bian et al.
+    # 2019, weight 0.5 there): the normalised difference of each pair's depths through the
+    # predicted pose, which ties the translation's scale from pair to pair (0: off).
+    lambda_gc: float = 0.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -313,7 +317,7 @@ def validate(cfg: Config) -> Config:
     need(m.norm_eps > 0, "model.norm_eps", m.norm_eps, "a positive epsilon")
     need(0.0 <= lo.alpha_s <= 1.0, "loss.alpha_s", lo.alpha_s, "a weight in [0, 1]")
     need(lo.ssim_window >= 1 and lo.ssim_window % 2 == 1, "loss.ssim_window", lo.ssim_window, "an odd size >= 1")
-    for field in ("lambda_a", "lambda_r", "lambda_m", "lambda_e"):
+    for field in ("lambda_a", "lambda_r", "lambda_m", "lambda_e", "lambda_gc"):
         need(getattr(lo, field) >= 0, f"loss.{field}", getattr(lo, field), "a weight >= 0")
     need(not (lo.min_reprojection and lo.use_mask), "loss.min_reprojection", lo.min_reprojection,
          "False with loss.use_mask=True (the minimum over both neighbours replaces MaskNet's mask: "

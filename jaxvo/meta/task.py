@@ -20,6 +20,7 @@ import jax.numpy as jnp
 from jaxvo.config import Config, LossConfig, ModelConfig
 from jaxvo.geometry import inverse, inverse_warp, pose_vec_to_matrix, scale_intrinsics
 from jaxvo.losses import ScaleTerms, self_supervised_loss
+from jaxvo.losses.depth_consistency import depth_consistency_loss
 from jaxvo.losses.epipolar import epipolar_loss
 from jaxvo.nets import model
 
@@ -142,6 +143,12 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
                             pyramid[0][3])  # the full-resolution intrinsics of every pair
         loss = loss + task.loss.lambda_e * epi
         terms = {**terms, "epipolar": epi}
+    if task.loss.lambda_gc > 0:  # every scale's depths of each pair, through its predicted pose
+        gc = jnp.mean(jnp.stack([
+            depth_consistency_loss(_pairs(depth[:, 1:]), _pairs(depth[:, :-1]), T_src_tgt, Ks)
+            for (_, _, _, Ks), depth in zip(pyramid, out["depth"])]))
+        loss = loss + task.loss.lambda_gc * gc
+        terms = {**terms, "depth_consistency": gc}
     aux = {"state": StreamState(stats, carry), "pose": out["pose"], "depth": out["depth"][0],
            "observed": observed, "terms": terms}
     return loss, aux
