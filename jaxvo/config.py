@@ -116,10 +116,12 @@ class TrainConfig:
     val_seq: str = "11"
     val_frames: int = 120
     # Augmentation of the pretraining windows (jaxvo/data/augment.py; issue 12, not the paper's):
-    # photometric jitter strength (monodepth2: 0.2), flip and time-reversal probabilities.
+    # photometric jitter strength (monodepth2: 0.2), flip and time-reversal probabilities, and
+    # the random scale-crop's largest enlargement minus 1 (SfMLearner: 0.15).
     aug_jitter: float = 0.0
     aug_flip: float = 0.0
     aug_reverse: float = 0.0
+    aug_crop: float = 0.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -333,6 +335,7 @@ def validate(cfg: Config) -> Config:
     need(t.weight_decay >= 0, "train.weight_decay", t.weight_decay, "a decay >= 0")
     need(t.batch_size >= 1, "train.batch_size", t.batch_size, "at least 1 window")
     need(0.0 <= t.aug_jitter < 1.0, "train.aug_jitter", t.aug_jitter, "a strength in [0, 1)")
+    need(0.0 <= t.aug_crop <= 1.0, "train.aug_crop", t.aug_crop, "an enlargement in [0, 1] (0.15: up to 1.15x)")
     for field in ("aug_flip", "aug_reverse"):
         need(0.0 <= getattr(t, field) <= 1.0, f"train.{field}", getattr(t, field), "a probability in [0, 1]")
     need(t.steps >= 0, "train.steps", t.steps, "a step count >= 0")

@@ -7,13 +7,18 @@ compares the frames with one another:
   factor drawn from `[1 - s, 1 + s]`, applied with probability 0.5 per window;
 - **horizontal flip**: the images mirrored and the principal point with them,
   `c_x -> (W - 1) - c_x` (pixel centres at integers), a mirrored but valid world;
-- **time reversal**: the frame order reversed, a camera driving backwards through the same scene.
+- **time reversal**: the frame order reversed, a camera driving backwards through the same scene;
+- **random scale-crop** (SfMLearner's): the frames enlarged by a factor drawn from `[1, 1 + s]`
+  and cropped back to `(H, W)` at a random offset, the intrinsics with them (focal lengths
+  times the factor, principal point moved with the pixel centres and the offset): a camera
+  with a longer lens and another principal point, seeing the same motion.
 
 All are off by default (`train.aug_*`) and in every preset.
 """
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 _LUMA = np.array([0.299, 0.587, 0.114], np.float32)
@@ -36,8 +41,34 @@ def flip(images: np.ndarray, K: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return images[..., ::-1, :].copy(), K
 
 
+def scale_crop(images: np.ndarray, K: np.ndarray, scale: float, offset: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """Enlarges `(N, H, W, 3)` frames by `scale` >= 1 and crops `(H, W)` back out; `K` follows.
+
+    The enlarged size is `(round(H scale), round(W scale))`, so each axis has its own exact factor
+    `s = size' / size`; `cv2.resize` maps pixel centres as `u' = s (u + 1/2) - 1/2`, so
+    `f' = s f` and `c' = s (c + 1/2) - 1/2 - o`, with the crop's offset `o` in whole pixels.
+
+    Args:
+        images: one window's frames.
+        K: `(3, 3)` its intrinsics.
+        scale: the enlargement.
+        offset: `(oy, ox)` in [0, 1]: where the crop starts, as a fraction of the slack.
+    """
+    n, h, w, c = images.shape
+    hs, ws = max(h, round(h * scale)), max(w, round(w * scale))
+    oy, ox = round(offset[0] * (hs - h)), round(offset[1] * (ws - w))
+    sy, sx = hs / h, ws / w
+    big = [cv2.resize(f, (ws, hs), interpolation=cv2.INTER_LINEAR) for f in images]
+    out = np.stack([f[oy:oy + h, ox:ox + w] for f in big]).reshape(n, h, w, c).astype(images.dtype)
+    K = K.copy()
+    K[0, 0], K[1, 1] = K[0, 0] * sx, K[1, 1] * sy
+    K[0, 2] = sx * (K[0, 2] + 0.5) - 0.5 - ox
+    K[1, 2] = sy * (K[1, 2] + 0.5) - 0.5 - oy
+    return out, K
+
+
 def augment_batch(batch: dict, rng: np.random.Generator, *, jitter_strength: float = 0.0, flip_prob: float = 0.0,
-                  reverse_prob: float = 0.0) -> dict:
+                  reverse_prob: float = 0.0, crop_scale: float = 0.0) -> dict:
     """One batch `{images (B, N, H, W, 3), K (B, 3, 3), ...}` with each window transformed.
 
     Args:
@@ -46,6 +77,7 @@ def augment_batch(batch: dict, rng: np.random.Generator, *, jitter_strength: flo
         jitter_strength: s of the jitter factors `[1 - s, 1 + s]` (monodepth2: 0.2; 0: off).
         flip_prob: probability of a horizontal flip per window.
         reverse_prob: probability of reversing a window's frame order.
+        crop_scale: s of the scale-crop's factor `[1, 1 + s]` (SfMLearner: 0.15; 0: off).
     """
     images, K = batch["images"].copy(), batch["K"].copy()
     indices = batch["indices"].copy() if "indices" in batch else None
@@ -61,18 +93,24 @@ def augment_batch(batch: dict, rng: np.random.Generator, *, jitter_strength: flo
             images[b] = images[b, ::-1]
             if indices is not None:
                 indices[b] = indices[b, ::-1]
+    # Drawn after the other transforms' numbers, so that turning the crop on leaves them as they were.
+    crops = rng.uniform(size=(images.shape[0], 3))
+    if crop_scale > 0:
+        for b, (u_scale, oy, ox) in enumerate(crops):
+            images[b], K[b] = scale_crop(images[b], K[b], 1.0 + crop_scale * u_scale, (oy, ox))
     out = dict(batch, images=images, K=K)
     if indices is not None:
         out["indices"] = indices
     return out
 
 
-def augmented(batches, *, seed: int, start: int, jitter_strength: float, flip_prob: float, reverse_prob: float):
+def augmented(batches, *, seed: int, start: int, jitter_strength: float, flip_prob: float, reverse_prob: float,
+              crop_scale: float = 0.0):
     """Augments an iterator of batches; batch j (counting from 0 at step 0) draws from
     `default_rng([seed, 0xA6, start + j])`, so a resumed run sees the same augmentation."""
-    if not (jitter_strength or flip_prob or reverse_prob):
+    if not (jitter_strength or flip_prob or reverse_prob or crop_scale):
         yield from batches
         return
     for j, batch in enumerate(batches, start=start):
         yield augment_batch(batch, np.random.default_rng([seed, 0xA6, j]), jitter_strength=jitter_strength,
-                            flip_prob=flip_prob, reverse_prob=reverse_prob)
+                            flip_prob=flip_prob, reverse_prob=reverse_prob, crop_scale=crop_scale)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from jaxvo import config
-from jaxvo.data.augment import augment_batch, augmented, flip, jitter
+from jaxvo.data.augment import augment_batch, augmented, flip, jitter, scale_crop
 
 
 def _batch(b=3, n=4, h=6, w=10, seed=0):
@@ -58,9 +58,42 @@ def test_jitter_by_hand_and_one_transform_per_window():
     assert jitter(np.ones((1, 1, 1, 3), np.float32), 1.5, 1.0, 1.0).max() == 1.0  # clipped
 
 
+def test_scale_crop_moves_the_camera_with_the_pixels():
+    """An image that is a linear function of the normalised ray `((u - c_x) / f_x, (v - c_y) / f_y)`
+    stays that function of the ray under the cropped camera `K'`: the crop and its intrinsics
+    describe the same camera looking the same way."""
+    h, w = 40, 60
+    K = np.array([[50.0, 0, 28.7], [0, 48.0, 21.2], [0, 0, 1]])
+
+    def render(K_, h_, w_):
+        v, u = np.meshgrid(np.arange(h_, dtype=np.float64), np.arange(w_, dtype=np.float64), indexing="ij")
+        x, y = (u - K_[0, 2]) / K_[0, 0], (v - K_[1, 2]) / K_[1, 1]
+        g = 0.5 + 0.3 * x - 0.3 * y  # linear: bilinear resampling is exact
+        return np.repeat(g[None, ..., None], 3, -1).astype(np.float32)
+
+    img = np.concatenate([render(K, h, w)] * 2)  # a window of two frames
+    out, K2 = scale_crop(img, K, 1.15, (0.3, 0.8))
+    assert out.shape == img.shape and out.dtype == img.dtype
+    np.testing.assert_allclose(K2[0, 0], 50.0 * round(w * 1.15) / w)
+    expected = render(K2, h, w)
+    np.testing.assert_allclose(out[:, 1:-1, 1:-1], np.concatenate([expected] * 2)[:, 1:-1, 1:-1], atol=2e-5)
+    same, K_same = scale_crop(img, K, 1.0, (0.5, 0.5))
+    np.testing.assert_allclose(same, img, atol=1e-6)
+    np.testing.assert_allclose(K_same, K)
+
+
+def test_crop_leaves_the_other_transforms_draws_alone():
+    batch = _batch(b=6)
+    plain = augment_batch(batch, np.random.default_rng(5), reverse_prob=0.5)
+    cropped = augment_batch(batch, np.random.default_rng(5), reverse_prob=0.5, crop_scale=0.2)
+    np.testing.assert_array_equal(plain["indices"], cropped["indices"])
+    assert not np.allclose(plain["K"], cropped["K"])
+    assert np.all(cropped["K"][:, 0, 0] >= batch["K"][:, 0, 0])
+
+
 def test_augmented_stream_resumes_exactly():
     batches = [_batch(seed=i) for i in range(6)]
-    kw = dict(seed=3, jitter_strength=0.2, flip_prob=0.5, reverse_prob=0.5)
+    kw = dict(seed=3, jitter_strength=0.2, flip_prob=0.5, reverse_prob=0.5, crop_scale=0.15)
     full = list(augmented(iter(batches), start=0, **kw))
     resumed = list(augmented(iter(batches[2:]), start=2, **kw))
     for a, b in zip(full[2:], resumed):
@@ -74,6 +107,7 @@ def test_augmented_stream_resumes_exactly():
 @pytest.mark.parametrize("item, message", [
     ("train.aug_flip=1.5", "train.aug_flip=1.5: expected a probability in [0, 1]"),
     ("train.aug_jitter=-0.1", "train.aug_jitter=-0.1: expected a strength in [0, 1)"),
+    ("train.aug_crop=1.5", "train.aug_crop=1.5: expected an enlargement in [0, 1]"),
 ])
 def test_augmentation_settings_are_checked(item, message):
     with pytest.raises(ValueError, match=message.replace("[", r"\[").replace("(", r"\(").replace(")", r"\)")):
@@ -83,4 +117,4 @@ def test_augmentation_settings_are_checked(item, message):
 def test_augmentation_is_off_in_every_preset():
     for name, preset in config.PRESETS.items():
         t = preset().train
-        assert (t.aug_jitter, t.aug_flip, t.aug_reverse) == (0.0, 0.0, 0.0), name
+        assert (t.aug_jitter, t.aug_flip, t.aug_reverse, t.aug_crop) == (0.0, 0.0, 0.0, 0.0), name
