@@ -237,7 +237,7 @@ def measure(name: str, fn, inputs: tuple, runs: int) -> tuple[dict, object]:
         t2 = time.perf_counter()
         compiled = lowered.compile()
         t3 = time.perf_counter()
-        compile_s = t3 - t0
+        compile_s, split = t3 - t0, (t1 - t0, t2 - t1, t3 - t2)
         del lowered
     flops = xla_flops(compiled)
     fma = fma_flops(traced.jaxpr.jaxpr)
@@ -258,7 +258,7 @@ def measure(name: str, fn, inputs: tuple, runs: int) -> tuple[dict, object]:
     med = statistics.median(times)
     row = {
         "bench": "meta_grad", "step": name, "compile_s": round(compile_s, 3),
-        "trace_s": round(t1 - t0, 3), "lower_s": round(t2 - t1, 3), "xla_compile_s": round(t3 - t2, 3), "first_run_s": round(first_s, 4),
+        **dict(zip(("trace_s", "lower_s", "xla_compile_s"), (round(x, 3) for x in split))), "first_run_s": round(first_s, 4),
         "median_s": round(med, 5), "min_s": round(min(times), 5), "max_s": round(max(times), 5), "runs": runs,
         "gflops_xla": round(flops / 1e9, 4), "gflops_fma": round(fma / 1e9, 4),
         "gflop_s_xla": round(flops / med / 1e9, 3), "gflop_s_fma": round(fma / med / 1e9, 3),

@@ -112,9 +112,34 @@ def meta_loss(params, state: StreamState, d_i: dict, d_next: dict, task: Task, *
 
 
 def meta_value_and_grad(params, state, d_i, d_next, task: Task, *, alpha, first_order: bool = False):
-    """`(outer_loss, aux), grad_theta` of `meta_loss` (exact or first-order by `first_order`)."""
+    """`(outer_loss, aux), grad_theta` of `meta_loss` (exact or first-order by `first_order`).
+
+    The first-order gradient is `grad L(theta', D_{i+1})` at `theta' = theta - alpha grad L(theta,
+    D_i)`: the same loss-and-gradient twice, so it runs as a two-step `lax.scan` over `(D_i,
+    D_{i+1})` whose body is compiled once. That halves the program XLA compiles (its compile time
+    grows with the number of kernels) and gives `jax.grad(meta_loss)`'s value (tests/meta).
+    """
+    if first_order:
+        return _first_order_value_and_grad(params, state, d_i, d_next, task, alpha)
     fn = functools.partial(meta_loss, task=task, alpha=alpha, first_order=first_order)
     return jax.value_and_grad(fn, has_aux=True)(params, state, d_i, d_next)
+
+
+def _first_order_value_and_grad(params, state, d_i, d_next, task: Task, alpha):
+    """The first-order branch of `meta_value_and_grad` (same outputs), as a scan over the windows."""
+    grad_fn = jax.value_and_grad(task_loss, has_aux=True)
+
+    def step(carry, window):  # one `theta <- theta - alpha grad L(theta, D)`, state handed on
+        p, s = carry
+        (loss, aux), g = grad_fn(p, s, window, task)
+        return (jax.tree.map(lambda x, gx: x - alpha * gx, p, g), aux["state"]), (loss, aux, g)
+
+    windows = jax.tree.map(lambda a, b: jnp.stack([a, b]), d_i, d_next)
+    _, (losses, auxes, grads) = jax.lax.scan(step, (params, state), windows)
+    at = lambda k: jax.tree.map(lambda x: x[k], (losses, auxes, grads))  # noqa: E731
+    (inner_loss, inner_aux, inner_g), (outer_loss, outer_aux, outer_g) = at(0), at(1)
+    adapted = jax.tree.map(lambda p, g: p - alpha * g, params, inner_g)
+    return (outer_loss, {"inner_loss": inner_loss, "inner": inner_aux, "outer": outer_aux, "adapted": adapted}), outer_g
 
 
 def naive_value_and_grad(params, state, d_i, task: Task):
