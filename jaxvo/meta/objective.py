@@ -136,7 +136,7 @@ def _first_order_value_and_grad(params, state, d_i, d_next, task: Task, alpha):
 
     windows = jax.tree.map(lambda a, b: jnp.stack([a, b]), d_i, d_next)
     _, (losses, auxes, grads) = jax.lax.scan(step, (params, state), windows)
-    at = lambda k: jax.tree.map(lambda x: x[k], (losses, auxes, grads))  # noqa: E731
+    at = lambda k: jax.tree.map(lambda x: x[k], (losses, auxes, grads))
     (inner_loss, inner_aux, inner_g), (outer_loss, outer_aux, outer_g) = at(0), at(1)
     adapted = jax.tree.map(lambda p, g: p - alpha * g, params, inner_g)
     return (outer_loss, {"inner_loss": inner_loss, "inner": inner_aux, "outer": outer_aux, "adapted": adapted}), outer_g
