@@ -1,7 +1,10 @@
 """Suite-wide settings.
 
-- Tests compile from scratch (no persistent XLA cache shared between pytest-xdist workers or
-  left behind in ~/.cache).
+- One persistent XLA compilation cache for the whole run, in a temporary directory that the
+  pytest-xdist workers share and the run removes at its end (nothing is left in ~/.cache): many
+  modules compile the same micro network's steps (tests/adapt, tests/train), and each program is
+  compiled once per run instead of once per module. Set JAXVO_TEST_XLA_CACHE=off to compile
+  everything from scratch.
 - XLA:CPU's backend (LLVM) optimisation is off: the suite is bound by compile time (hundreds of
   programs, each run a few times on 16x32 images), and level 0 compiles 1.2-2.4x faster while
   running steps several times slower, a loss for users but a gain here (benchmarks/RESULTS.md).
@@ -10,7 +13,28 @@
 """
 
 import os
+import shutil
+import tempfile
 
-os.environ.setdefault("JAXVO_XLA_CACHE", "off")
 if os.environ.get("JAXVO_TEST_XLA_OPT", "0") != "default":
     os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_backend_optimization_level=0").strip()
+
+# The controller process imports this first and creates the directory; the workers it starts
+# inherit the variable and use the same one.
+if os.environ.get("JAXVO_TEST_XLA_CACHE", "") == "":
+    os.environ["JAXVO_TEST_XLA_CACHE"] = tempfile.mkdtemp(prefix="jaxvo-test-xla-")
+    _OWN_CACHE = os.environ["JAXVO_TEST_XLA_CACHE"]
+else:
+    _OWN_CACHE = None
+_CACHE = os.environ["JAXVO_TEST_XLA_CACHE"]
+os.environ["JAXVO_XLA_CACHE"] = _CACHE  # the CLI's cache (jaxvo.runtime.enable_compilation_cache)
+if _CACHE.lower() != "off":
+    import jax
+
+    jax.config.update("jax_compilation_cache_dir", _CACHE)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+
+
+def pytest_unconfigure(config):
+    if _OWN_CACHE is not None and not hasattr(config, "workerinput"):  # the controller, at the end
+        shutil.rmtree(_OWN_CACHE, ignore_errors=True)
