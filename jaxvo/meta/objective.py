@@ -111,22 +111,25 @@ def meta_loss(params, state: StreamState, d_i: dict, d_next: dict, task: Task, *
     return outer_loss, {"inner_loss": inner_loss, "inner": inner_aux, "outer": outer_aux, "adapted": adapted}
 
 
-def meta_value_and_grad(params, state, d_i, d_next, task: Task, *, alpha, first_order: bool = False):
+def meta_value_and_grad(params, state, d_i, d_next, task: Task, *, alpha, first_order: bool = False,
+                        scan: bool = False):
     """`(outer_loss, aux), grad_theta` of `meta_loss` (exact or first-order by `first_order`).
 
     The first-order gradient is `grad L(theta', D_{i+1})` at `theta' = theta - alpha grad L(theta,
-    D_i)`: the same loss-and-gradient twice, so it runs as a two-step `lax.scan` over `(D_i,
-    D_{i+1})` whose body is compiled once. That halves the program XLA compiles (its compile time
-    grows with the number of kernels) and gives `jax.grad(meta_loss)`'s value (tests/meta).
+    D_i)`: the same loss-and-gradient twice. With `scan` it runs as a two-step `lax.scan` over
+    `(D_i, D_{i+1})` whose body XLA compiles once: at `mini`, 23 % less compile time (33.4 ->
+    25.9 s, fewer kernels) for a 9-13 % slower step (the two passes no longer overlap), the trade
+    online adaptation takes for a faster cold start (benchmarks/RESULTS.md). Both give
+    `jax.grad(meta_loss)`'s value (tests/meta). `scan` is ignored for the exact gradient.
     """
-    if first_order:
+    if first_order and scan:
         return _first_order_value_and_grad(params, state, d_i, d_next, task, alpha)
     fn = functools.partial(meta_loss, task=task, alpha=alpha, first_order=first_order)
     return jax.value_and_grad(fn, has_aux=True)(params, state, d_i, d_next)
 
 
 def _first_order_value_and_grad(params, state, d_i, d_next, task: Task, alpha):
-    """The first-order branch of `meta_value_and_grad` (same outputs), as a scan over the windows."""
+    """`meta_value_and_grad(..., first_order=True, scan=True)` (same outputs), as a scan over the windows."""
     grad_fn = jax.value_and_grad(task_loss, has_aux=True)
 
     def step(carry, window):  # one `theta <- theta - alpha grad L(theta, D)`, state handed on

@@ -229,8 +229,9 @@ def _meta_step(state: OnlineState, window: dict, *, task: Task, opt, alpha, firs
     _check_window(window, task.model)
     first = state.step == 0
     d_i = _select(first, window, state.prev)
+    # scan: the first-order step compiles its loss-and-gradient once (a faster cold start).
     (loss, aux), grads = meta_value_and_grad(state.params, state.stream, d_i, window, task, alpha=alpha,
-                                             first_order=first_order)
+                                             first_order=first_order, scan=True)
     pose = jnp.where(first, aux["inner"]["pose"], aux["outer"]["pose"])
     drift = jnp.where(first, alignment_drift(aux["inner"]), alignment_drift(aux["outer"]))
     loss = jnp.where(first, aux["inner_loss"], loss)

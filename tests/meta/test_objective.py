@@ -155,6 +155,14 @@ def test_first_order_gradient_is_outer_gradient_at_hand_built_adapted_parameters
         g_outer = jax.jit(jax.grad(lambda q, s, b: task_loss(q, s, b, task)[0]))(adapted, mid_state, d_next)
         np.testing.assert_allclose(float(l_fo), float(f), rtol=1e-12)
         chex.assert_trees_all_close(g_fo, g_outer, rtol=1e-8, atol=1e-12)
+        # The same gradient as a two-step scan (what online adaptation compiles), and its aux.
+        scanned = jax.jit(lambda p, s, a, b: meta_value_and_grad(p, s, a, b, task, alpha=ALPHA, first_order=True,
+                                                                 scan=True))
+        (l_scan, aux), g_scan = scanned(params, state, d_i, d_next)
+        np.testing.assert_allclose(float(l_scan), float(f), rtol=1e-12)
+        chex.assert_trees_all_close(g_scan, g_outer, rtol=1e-8, atol=1e-12)
+        chex.assert_trees_all_close(aux["adapted"], adapted, rtol=1e-10, atol=1e-14)
+        chex.assert_trees_all_close(aux["inner"]["state"], mid_state, rtol=1e-10, atol=1e-14)
 
 
 def test_exact_and_first_order_differ_for_a_nonlinear_model(f64_problem):
