@@ -8,7 +8,8 @@ Prints JSON lines, each with the machine, versions and shapes:
   `(B, N, H, W, 3)` in [0, 1], `K` `(B, 3, 3)`; stream state `initial_state(F, cfg, B)`):
     `forward`           `L(theta, D_i)`, the loss only;
     `train`             `grad L(theta, D_i)` (loss + grad, Eq. 2);
-    `meta_first_order`  grad of Eq. 3 with the inner gradient stopped;
+    `meta_first_order`  grad of Eq. 3 with the inner gradient stopped (pretraining's program);
+    `meta_first_order_scan`  the same as a two-step scan (`scan=True`, online adaptation's);
     `meta_exact`        grad of Eq. 3 through the inner gradient (Hessian-vector products);
   with the compile time `compile_s` (and its parts `trace_s`, `lower_s`, `xla_compile_s`:
   Python tracing to a jaxpr, lowering to StableHLO, XLA's compile), the median step time over `--runs` runs after
@@ -68,7 +69,7 @@ from jaxvo.meta.online import feature_beta
 from jaxvo.nets import model
 from jaxvo.runtime import hwm_mb, machine, peak_rss_mb, rss_mb
 
-STEPS = ("forward", "train", "meta_first_order", "meta_exact")
+STEPS = ("forward", "train", "meta_first_order", "meta_first_order_scan", "meta_exact")
 BWD_TARGET = 0.30  # fraction of the FMA peak the backward pass should reach (issue 6)
 
 
@@ -215,13 +216,15 @@ def window_pair(cfg, batch: int, cache: str | None) -> tuple[dict, dict, str]:
 
 
 def step_functions(cfg, graphdef) -> dict:
-    """The four measured steps, each `f(params, state, d_i, d_next)`."""
+    """The measured steps, each `f(params, state, d_i, d_next)`."""
     task = Task.bind(graphdef, cfg, beta=feature_beta(cfg), carry_index=0)
-    meta = lambda fo: lambda p, s, d, dn: meta_value_and_grad(p, s, d, dn, task, alpha=cfg.meta.inner_lr, first_order=fo)[1]
+    meta = lambda fo, scan=False: lambda p, s, d, dn: meta_value_and_grad(  # noqa: E731
+        p, s, d, dn, task, alpha=cfg.meta.inner_lr, first_order=fo, scan=scan)[1]
     return {
         "forward": lambda p, s, d, dn: task_loss(p, s, d, task)[0],
         "train": lambda p, s, d, dn: naive_value_and_grad(p, s, d, task)[1],
         "meta_first_order": meta(True),
+        "meta_first_order_scan": meta(True, scan=True),
         "meta_exact": meta(False),
     }
 
