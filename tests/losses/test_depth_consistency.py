@@ -68,16 +68,13 @@ def test_nothing_in_view_gives_zero_and_finite_gradients():
     assert np.all(np.isfinite(np.asarray(jax.grad(f)(_const(2.0)))))
 
 
-def test_depth_consistency_switch_in_task_loss():
+def test_depth_consistency_switch_in_task_loss(micro):
     from jaxvo.meta.task import Task, initial_state, task_loss
     from jaxvo.nets import model
 
     assert all(p().loss.lambda_gc == 0 for p in config.PRESETS.values())
     with pytest.raises(ValueError, match="loss.lambda_gc"):
         config.override(config.tiny(), ["loss.lambda_gc=-1.0"])
-    micro = ["model.height=16", "model.width=32", "model.depth_channels=(2, 4)", "model.depth_kernels=(3, 3)",
-             "model.pose_channels=(2, 4)", "model.pose_kernels=(3, 3)", "model.pose_hidden=4",
-             "model.mask_channels=(2, 4)", "model.mask_kernels=(3, 3)"]
     on = config.override(config.tiny(), [*micro, "loss.lambda_gc=0.5"])
     m, n = on.model, on.model.window_len
     rng = np.random.default_rng(0)

@@ -77,7 +77,7 @@ def test_correspondences_of_a_rendered_pair_fit_its_true_motion():
     assert at_truth < 0.5 * off, (at_truth, off)
 
 
-def test_epipolar_switch_in_task_loss_and_split_window():
+def test_epipolar_switch_in_task_loss_and_split_window(micro):
     from jaxvo.meta.task import Task, initial_state, task_loss
     from jaxvo.nets import model
     from jaxvo.train.pretrain import split_window
@@ -85,9 +85,6 @@ def test_epipolar_switch_in_task_loss_and_split_window():
     assert all(p().loss.lambda_e == 0 for p in config.PRESETS.values())
     with pytest.raises(ValueError, match="loss.epipolar_matches"):
         config.override(config.tiny(), ["loss.epipolar_matches=4"])
-    micro = ["model.height=16", "model.width=32", "model.depth_channels=(2, 4)", "model.depth_kernels=(3, 3)",
-             "model.pose_channels=(2, 4)", "model.pose_kernels=(3, 3)", "model.pose_hidden=4",
-             "model.mask_channels=(2, 4)", "model.mask_kernels=(3, 3)"]  # every part, compiled in seconds
     cfg = config.override(config.tiny(), ["loss.lambda_e=1.0", "loss.epipolar_matches=8", *micro])
     m, n, s = cfg.model, cfg.model.window_len, config.train_stride(cfg)
     rng = np.random.default_rng(0)
