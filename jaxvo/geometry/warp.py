@@ -9,7 +9,14 @@ from jax.typing import ArrayLike
 
 from jaxvo.geometry import camera, sampling, se3
 
-_DEPTH_CLAMP = 1e-3  # m; depth is clamped before back-projection so gradients stay finite
+DEPTH_CLAMP = 1e-3  # m; depth is clamped before back-projection so gradients stay finite
+
+
+def source_points(tgt_depth: ArrayLike, T_src_tgt: ArrayLike, K: ArrayLike) -> jax.Array:
+    """Each target pixel's 3-D point in source-camera coordinates, `T_src_tgt D_tgt(p) K^-1 p`,
+    `(B, H, W, 3)` (m); depth is clamped at 1 mm first. Shapes as `source_coords`."""
+    points_tgt = camera.backproject(jnp.maximum(tgt_depth, DEPTH_CLAMP), K)
+    return se3.transform_points(jnp.asarray(T_src_tgt)[:, None, None], points_tgt)
 
 
 def source_coords(tgt_depth: ArrayLike, T_src_tgt: ArrayLike, K: ArrayLike) -> tuple[jax.Array, jax.Array]:
@@ -24,9 +31,7 @@ def source_coords(tgt_depth: ArrayLike, T_src_tgt: ArrayLike, K: ArrayLike) -> t
         `coords` `(B, H, W, 2)` source pixel coordinates `(u, v)` and `in_front`
         `(B, H, W, 1)` boolean.
     """
-    points_tgt = camera.backproject(jnp.maximum(tgt_depth, _DEPTH_CLAMP), K)
-    points_src = se3.transform_points(jnp.asarray(T_src_tgt)[:, None, None], points_tgt)
-    return camera.project(points_src, K)
+    return camera.project(source_points(tgt_depth, T_src_tgt, K), K)
 
 
 def inverse_warp(

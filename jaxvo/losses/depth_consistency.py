@@ -21,10 +21,9 @@ import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
-from jaxvo.geometry import camera, sampling, se3
+from jaxvo.geometry import camera, sampling
+from jaxvo.geometry.warp import DEPTH_CLAMP, source_points
 from jaxvo.losses.photometric import masked_mean
-
-_DEPTH_CLAMP = 1e-3  # m, as the warp's
 
 
 def depth_difference(tgt_depth: ArrayLike, src_depth: ArrayLike, T_src_tgt: ArrayLike,
@@ -44,11 +43,10 @@ def depth_difference(tgt_depth: ArrayLike, src_depth: ArrayLike, T_src_tgt: Arra
     tgt_depth, src_depth = jnp.asarray(tgt_depth), jnp.asarray(src_depth)
     chex.assert_rank([tgt_depth, src_depth, T_src_tgt, K], [4, 4, 3, 3])
     chex.assert_equal_shape([tgt_depth, src_depth])
-    points_tgt = camera.backproject(jnp.maximum(tgt_depth, _DEPTH_CLAMP), K)
-    points_src = se3.transform_points(jnp.asarray(T_src_tgt)[:, None, None], points_tgt)
+    points_src = source_points(tgt_depth, T_src_tgt, K)  # the warp's own back-projection
     coords, in_front = camera.project(points_src, K)
-    computed = jnp.maximum(points_src[..., 2:3], _DEPTH_CLAMP)
-    interpolated, inside = sampling.bilinear_sample(jnp.maximum(src_depth, _DEPTH_CLAMP), coords)
+    computed = jnp.maximum(points_src[..., 2:3], DEPTH_CLAMP)
+    interpolated, inside = sampling.bilinear_sample(jnp.maximum(src_depth, DEPTH_CLAMP), coords)
     valid = (inside & in_front).astype(tgt_depth.dtype)
     # Out of view the sample is 0: keep the quotient finite there (its weight is 0).
     interpolated = jnp.where(valid > 0, interpolated, computed)
