@@ -29,6 +29,10 @@ class ModelConfig:
     pose_channels: tuple[int, ...] = (16, 32, 64, 128, 256, 256, 256)
     pose_kernels: tuple[int, ...] = (7, 5, 3, 3, 3, 3, 3)
     pose_hidden: int = 256  # units of the fully connected layer in each pose branch
+    # CoordConv (Liu et al. 2018), not the paper's: two more PoseNet input channels, each pixel's
+    # normalised column and row in [-1, 1], so that the pooled features can tell where a flow is
+    # (forward motion is a radial flow, which global average pooling of a shallow encoder cancels).
+    pose_coords: bool = False
     # MaskNet encoder (input: I_t, warped I_t, |residual|: 9 channels).
     mask_channels: tuple[int, ...] = (16, 32, 64, 128)
     mask_kernels: tuple[int, ...] = (7, 5, 3, 3)
@@ -202,6 +206,8 @@ def override(cfg: Config, assignments: list[str]) -> Config:
 
 
 def _parse(raw: str) -> Any:
+    if raw.lower() in ("true", "false"):  # shell spelling of the Python literals True / False
+        return raw.lower() == "true"
     try:
         return ast.literal_eval(raw)
     except (ValueError, SyntaxError):

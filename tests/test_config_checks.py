@@ -81,3 +81,11 @@ def test_cli_rejects_gradient_ascent_with_one_line(tmp_path):
                         "--set", "adapt.lr=-1", "--no-progress"], capture_output=True, text=True, timeout=300)
     assert r.returncode == 2
     assert r.stderr.strip().splitlines()[-1] == "jaxvo pretrain: error: --set: adapt.lr=-1.0: expected a rate >= 0"
+
+
+def test_booleans_take_the_shell_spelling_and_strings_stay_strings():
+    cfg = config.override(config.tiny(), ["model.conv_lstm=false", "model.pose_coords=TRUE", "train.objective=naive"])
+    assert cfg.model.conv_lstm is False and cfg.model.pose_coords is True and cfg.train.objective == "naive"
+    assert config.override(config.tiny(), ["model.conv_lstm=False"]).model.conv_lstm is False
+    with pytest.raises(ValueError, match="model.conv_lstm expects bool, got 'yes'"):
+        config.override(config.tiny(), ["model.conv_lstm=yes"])

@@ -1,7 +1,8 @@
 """PoseNet: stacked images and depths of consecutive frames -> 6-DoF relative pose (section 5.1).
 
 The input of pair t is `[I_{t-1}, I_t, D_{t-1}, D_t]` (8 channels; depths as mean-normalised
-disparity so that the input does not depend on the monocular scale). A shared convolutional
+disparity so that the input does not depend on the monocular scale), and with
+`model.pose_coords` each pixel's normalised column and row (10 channels; CoordConv). A shared convolutional
 encoder with a ConvLSTM over the window's N - 1 pairs splits into two branches, each a conv
 layer, global average pooling and fully connected layers: one regresses the 3 Euler angles,
 the other the 3 translations of `T_prev_cur` (= `T^{t-1}_t` of Eq. 1).
@@ -21,6 +22,13 @@ from jaxvo.nets.layers import Collected, ConvNorm, DenseNorm
 from jaxvo.nets.statistics import Alignment
 
 
+def pixel_coords(height: int, width: int) -> jax.Array:
+    """`(H, W, 2)` CoordConv channels: each pixel centre's column and row, scaled to [-1, 1]."""
+    u = jnp.linspace(-1.0, 1.0, width)
+    v = jnp.linspace(-1.0, 1.0, height)
+    return jnp.stack(jnp.meshgrid(u, v), axis=-1)
+
+
 class _Branch(nnx.Module):
     """Conv -> global average pool -> FC + LN + ReLU -> FC(3), with no activation on the output."""
 
@@ -38,7 +46,8 @@ class _Branch(nnx.Module):
 class PoseNet(nnx.Module):
     def __init__(self, cfg: ModelConfig, *, rngs: nnx.Rngs):
         kw = dict(eps=cfg.norm_eps, rngs=rngs)
-        self.encoder = encoder_class(cfg.encoder)(8, cfg.pose_channels, cfg.pose_kernels, "pose",
+        self.coords = cfg.pose_coords
+        self.encoder = encoder_class(cfg.encoder)(10 if cfg.pose_coords else 8, cfg.pose_channels, cfg.pose_kernels, "pose",
                                lstm_kernel=cfg.lstm_kernel, use_lstm=cfg.conv_lstm, **kw)
         c = cfg.pose_channels[-1]
         self.rotation = _Branch(c, cfg.pose_hidden, "pose.rot", **kw)
@@ -61,6 +70,8 @@ class PoseNet(nnx.Module):
         images = (frames - IMAGE_MEAN) / IMAGE_STD
         nd = disp / jnp.mean(disp, axis=(2, 3, 4), keepdims=True)
         x = jnp.concatenate([images[:, :-1], images[:, 1:], nd[:, :-1], nd[:, 1:]], axis=-1)
+        if self.coords:
+            x = jnp.concatenate([x, jnp.broadcast_to(pixel_coords(*x.shape[2:4]), (*x.shape[:4], 2))], axis=-1)
         skips, state, stats = self.encoder(x, ctx, state)
         rot, rot_stats = self.rotation(skips[-1], ctx)
         trans, trans_stats = self.translation(skips[-1], ctx)

@@ -238,3 +238,32 @@ def test_encoder_shapes_are_what_the_network_computes(net):
     _, _, carry = run(params, st.stream_stats(stats, B), frames, model.init_carry(CFG, B), beta=0.5)
     for name, channels in (("depth", CFG.depth_channels), ("pose", CFG.pose_channels)):
         assert carry[name].h.shape == (B, *enc.feature_shapes(channels, CFG.height, CFG.width)[-1])
+
+
+def test_pixel_coords_are_column_and_row_in_minus_one_one():
+    from jaxvo.nets.pose_net import pixel_coords
+
+    c = np.asarray(pixel_coords(3, 5))
+    assert c.shape == (3, 5, 2)
+    np.testing.assert_allclose(c[0, :, 0], [-1.0, -0.5, 0.0, 0.5, 1.0])  # column, along W
+    np.testing.assert_allclose(c[:, 0, 1], [-1.0, 0.0, 1.0])  # row, along H
+    np.testing.assert_allclose(c[:, 2, 0], 0.0)
+    np.testing.assert_allclose(c[1, :, 1], 0.0)
+
+
+def test_pose_coords_feed_two_more_channels_that_the_pose_depends_on(net):
+    """`model.pose_coords`: the PoseNet's first kernel reads 10 channels, and the pose moves
+    when only the kernel slice of the two coordinate channels changes."""
+    _, params_off, _, frames, _ = net
+    cfg = dataclasses.replace(CFG, pose_coords=True)
+    graphdef, params, stats = model.init(jax.random.PRNGKey(0), cfg)
+    k_off = params_off["pose"]["encoder"]["layers"]["0a"]["conv"]["kernel"]
+    k = params["pose"]["encoder"]["layers"]["0a"]["conv"]["kernel"]
+    assert k_off.shape[2] == 8 and k.shape[2] == 10
+    run = functools.partial(model.apply, graphdef, carry_index=0)
+    args = (st.stream_stats(stats, B), frames, model.init_carry(cfg, B))
+    pose = run(params, *args, beta=0.5)[0]["pose"]
+    moved = jax.tree.map(lambda x: x, params)
+    moved["pose"]["encoder"]["layers"]["0a"]["conv"]["kernel"] = k.at[:, :, 8:].add(0.5)
+    assert pose.shape == (B, CFG.window_len - 1, 6)
+    assert not np.allclose(run(moved, *args, beta=0.5)[0]["pose"], pose, atol=1e-5)
