@@ -11,19 +11,13 @@ Run:
     python experiments/vo_quality.py --config configs/cpu_vo_batch8.py --seeds 0
 """
 
-import dataclasses
+from pathlib import Path
 
 from jaxvo import config
 
 
 def get_config() -> config.Config:
-    c = config.cpu()
-    return dataclasses.replace(
-        c, name="cpu_vo_batch8",
-        loss=dataclasses.replace(c.loss, lambda_r=1e-3),
-        meta=dataclasses.replace(c.meta, first_order=True, inner_lr=5e-4),
-        train=dataclasses.replace(c.train, batch_size=8, weight_decay=0.0, objective="naive", lr=5e-4,
-                                  lr_halve_every=1000, steps=2000, checkpoint_every=250),
-        adapt=dataclasses.replace(c.adapt, lr=5e-4),
-        data=dataclasses.replace(c.data, source_frames=0),  # the preset's 500 frames a sequence
-    )
+    # The decay mode is moot at zero decay; "coupled" keeps the config equal to the recorded run's.
+    return config.variant(Path(__file__).with_name("cpu_vo.py"), "cpu_vo_batch8",
+                          ["train.batch_size=8", "train.weight_decay=0.0", "train.weight_decay_mode=coupled",
+                           "train.objective=naive", "train.lr_halve_every=1000", "train.steps=2000"])

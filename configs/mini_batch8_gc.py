@@ -6,15 +6,11 @@ Run:
     python experiments/vo_quality.py --config configs/mini_batch8_gc.py --seeds 0
 """
 
-import dataclasses
+from pathlib import Path
 
 from jaxvo import config
 
 
 def get_config() -> config.Config:
-    c = config.mini()
-    return dataclasses.replace(
-        c, name="mini_batch8_gc",
-        loss=dataclasses.replace(c.loss, lambda_gc=0.5),
-        train=dataclasses.replace(c.train, batch_size=8, weight_decay=0.0, objective="naive"),
-    )
+    return config.variant(Path(__file__).with_name("mini_batch8.py"), "mini_batch8_gc",
+                          ["loss.lambda_gc=0.5"])

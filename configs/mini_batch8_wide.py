@@ -9,15 +9,11 @@ Run:
     python experiments/vo_quality.py --config configs/mini_batch8_wide.py --seeds 0
 """
 
-import dataclasses
+from pathlib import Path
 
 from jaxvo import config
 
 
 def get_config() -> config.Config:
-    c = config.mini()
-    return dataclasses.replace(
-        c, name="mini_batch8_wide",
-        model=dataclasses.replace(c.model, pose_channels=(16, 32, 64), pose_hidden=64),
-        train=dataclasses.replace(c.train, batch_size=8, weight_decay=0.0, objective="naive"),
-    )
+    return config.variant(Path(__file__).with_name("mini_batch8.py"), "mini_batch8_wide",
+                          ["model.pose_channels=(16, 32, 64)", "model.pose_hidden=64"])

@@ -417,6 +417,12 @@ def mini() -> Config:
 PRESETS = {"paper": paper, "cpu": cpu, "tiny": tiny, "mini": mini}
 
 
+def variant(base, name: str, assignments: list[str]) -> Config:
+    """A config file's config as another one plus `--set` assignments: `base` a preset name or a
+    config file's path (`Path(__file__).with_name("mini_batch8.py")` names its neighbour), renamed."""
+    return dataclasses.replace(override(load_config(str(base)), assignments), name=name)
+
+
 def load_config(spec: str) -> Config:
     """A config by preset name (`paper`, `cpu`, `tiny`) or from a `configs/NAME.py` file.
 
@@ -434,7 +440,10 @@ def load_config(spec: str) -> Config:
     module_spec.loader.exec_module(module)
     if not hasattr(module, "get_config"):
         raise ValueError(f"{spec}: a config file must define get_config() -> jaxvo.config.Config")
-    cfg = module.get_config()
+    try:
+        cfg = module.get_config()
+    except ValueError as e:  # a variant's bad assignment
+        raise ValueError(f"{spec}: {e}") from None
     if not isinstance(cfg, Config):
         raise ValueError(f"{spec}: get_config() returned {type(cfg).__name__}, expected jaxvo.config.Config")
     try:

@@ -1,8 +1,10 @@
 """Every numeric setting has a range and every choice its values: `--set` and config files get a
 one-line error naming the field, its value and what is expected (no silent gradient ascent)."""
 
+import dataclasses
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -68,11 +70,19 @@ def test_defaults_are_the_papers_readings():
     assert m.meta.inner_lr == m.train.lr == m.adapt.lr  # the paper's ratio in the CPU preset too
 
 
-def test_a_config_file_out_of_range_names_the_file(tmp_path):
+BAD_FILES = [
+    ("    c = config.tiny()\n    return dataclasses.replace(c, meta=dataclasses.replace(c.meta, beta=3.0))\n",
+     r"bad\.py: meta\.beta=3\.0: expected a rate in \[0, 1\]"),
+    ("    return config.variant('tiny', 'bad', ['train.batch_size=0'])\n",  # a variant's assignment
+     r"bad\.py: .*train\.batch_size=0: expected at least 1 window"),
+]
+
+
+@pytest.mark.parametrize("body,message", BAD_FILES, ids=["replace", "variant"])
+def test_a_config_file_out_of_range_names_the_file(tmp_path, body, message):
     f = tmp_path / "bad.py"
-    f.write_text("import dataclasses\nfrom jaxvo import config\n\ndef get_config():\n"
-                 "    c = config.tiny()\n    return dataclasses.replace(c, meta=dataclasses.replace(c.meta, beta=3.0))\n")
-    with pytest.raises(ValueError, match=r"bad\.py: meta\.beta=3\.0: expected a rate in \[0, 1\]"):
+    f.write_text("import dataclasses\nfrom jaxvo import config\n\ndef get_config():\n" + body)
+    with pytest.raises(ValueError, match=message):
         config.load_config(str(f))
 
 
@@ -89,3 +99,16 @@ def test_booleans_take_the_shell_spelling_and_strings_stay_strings():
     assert config.override(config.tiny(), ["model.conv_lstm=False"]).model.conv_lstm is False
     with pytest.raises(ValueError, match="model.conv_lstm expects bool, got 'yes'"):
         config.override(config.tiny(), ["model.conv_lstm=yes"])
+
+
+def test_every_config_file_loads_and_variants_are_their_base_plus_the_change():
+    root = Path(__file__).resolve().parents[1] / "configs"
+    files = sorted(root.glob("*.py"))
+    assert len(files) >= 5
+    for f in files:
+        cfg = config.load_config(str(f))
+        assert cfg.name == f.stem, f
+    gc = config.load_config(str(root / "mini_batch8_gc.py"))
+    base = config.load_config(str(root / "mini_batch8.py"))
+    assert gc == dataclasses.replace(base, name="mini_batch8_gc", loss=dataclasses.replace(base.loss, lambda_gc=0.5))
+    assert base.train.batch_size == 8 and base.train.weight_decay == 0.0 and base.train.objective == "naive"
