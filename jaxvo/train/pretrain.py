@@ -17,6 +17,7 @@ update (parameters, optimizer state and `F_s` kept) and is reported as `skipped`
 from __future__ import annotations
 
 import dataclasses
+import time
 from pathlib import Path
 
 import chex
@@ -218,8 +219,11 @@ def pretrain(cfg: Config, run_dir, *, data_root=None, seqs=None, progress: bool 
                                                     show=progress and jax.process_index() == 0,
                                                     write=jax.process_index() == 0) as log:
             for i in range(start + 1, total + 1):
-                state, metrics = step(state, parallel.shard_batch(next(it), mesh), cfg=scfg, graphdef=graphdef)
-                log.log(i, jax.device_get(metrics))
+                waited = time.perf_counter()
+                batch = next(it)  # the step idles while the prefetcher has no batch ready
+                waited = time.perf_counter() - waited
+                state, metrics = step(state, parallel.shard_batch(batch, mesh), cfg=scfg, graphdef=graphdef)
+                log.log(i, {**jax.device_get(metrics), "data_wait_s": waited})
                 if i % every == 0 or i == total:
                     checkpoint.save(mngr, state, rec)
                 if validate is not None and (i % cfg.train.val_every == 0 or i == total):

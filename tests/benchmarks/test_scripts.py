@@ -69,3 +69,15 @@ def test_meta_grad_prints_peak_step_and_bwd_rows(micro, tmp_path, capsys):
     assert [r.get("step", r["bench"]) for r in rows] == ["fma_peak", "forward", "train", "bwd"]
     assert all(r["gflops_fma"] > 0 and r["gflops_xla"] > 0 for r in rows[1:])
     assert rows[0]["gflop_s"] > 0 and rows[1]["xla_temp_mb"] >= 0 and rows[1]["height"] == 16
+
+
+def test_pretrain_throughput_summary_by_hand():
+    """Steps 1-2 warm up; steps 3-6 at 0, 0.5, 1.5, 2.0 s: 3 gaps in 2 s, waits of steps 4-6."""
+    rows = [{"step": s, "loss": 1.0, "time": t, "data_wait_s": w}
+            for s, t, w in [(1, -9.0, 5.0), (2, -1.0, 0.1), (3, 0.0, 0.9), (4, 0.5, 0.1), (5, 1.5, 0.3), (6, 2.0, 0.0)]]
+    rows.insert(3, {"step": 3, "val": {"t_err": 1.0}})  # a validation row is not a step
+    s = _load("pretrain_throughput").summarise(rows, warmup=2, frames_per_step=8)
+    assert s["steps_timed"] == 3
+    assert s["steps_per_s"] == pytest.approx(1.5) and s["frames_per_s"] == pytest.approx(12.0)
+    assert s["step_ms"] == pytest.approx(500.0) and s["data_wait_ms"] == pytest.approx(100.0)
+    assert s["idle_fraction"] == pytest.approx(0.4 / 2.0)

@@ -62,6 +62,23 @@ def test_resumed_run_matches_uninterrupted_run(runs):
                                [r["loss"] for r in _rows(runs["full"])], rtol=1e-4)
 
 
+def test_step_rows_record_the_data_wait_that_the_throughput_benchmark_reads(runs):
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    rows = _rows(runs["full"])
+    assert all(0.0 <= r["data_wait_s"] < 60.0 for r in rows)
+    bench = Path(__file__).resolve().parents[2] / "benchmarks"
+    sys.path.insert(0, str(bench))
+    spec = importlib.util.spec_from_file_location("bench_pretrain_throughput", bench / "pretrain_throughput.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    s = module.summarise(rows, warmup=5, frames_per_step=2 * 4)
+    assert s["steps_timed"] == STEPS - 6 and 0.0 <= s["idle_fraction"] < 1.0 and s["steps_per_s"] > 0
+    assert s["frames_per_s"] == pytest.approx(8 * s["steps_per_s"])
+
+
 def test_checkpoint_holds_state_and_config(runs):
     run = runs["full"]
     steps = sorted(int(p.name) for p in run.iterdir() if p.name.isdigit())
