@@ -9,7 +9,9 @@ For each window start t (every `--every` frames) the frozen network predicts `T_
 rotations are compared as the Euler angles `(rx, ry, rz)` of jaxvo's convention
 (`R = Rz Ry Rx`; for a camera, rx is pitch, ry yaw, rz roll). The gradient check differentiates
 the multi-scale appearance loss of the first pair, at the network's own depth, with respect to
-the pose vector, and reports how often `-grad` has the sign of `truth - prediction`. The
+the pose vector, and reports how often `-grad` has the sign of `truth - prediction`. `gain` is
+the least-squares slope of the prediction on the truth (1: motions at their size; 0.5: every
+turn read as half the turn). The
 cross-correlation matrix (predicted axis against true axis) shows which true motion each output
 follows: a PoseNet that reads one cue has every row alike.
 """
@@ -77,7 +79,10 @@ def main() -> None:
     rows = []
     for k, name in enumerate(("rx (pitch)", "ry (yaw)", "rz (roll)", "tx", "ty", "tz")):
         row = {"axis": name, "truth_std": float(truth[:, k].std()), "pred_std": float(pred[:, k].std()),
-               "corr": float(np.corrcoef(pred[:, k], truth[:, k])[0, 1])}
+               "corr": float(np.corrcoef(pred[:, k], truth[:, k])[0, 1]),
+               # least-squares slope of prediction on truth: 1 follows the motion at its size,
+               # below 1 under-estimates it (a turn read as a smaller turn)
+               "gain": float(np.cov(pred[:, k], truth[:, k])[0, 1] / truth[:, k].var(ddof=1))}
         if k < 3:
             small = np.abs(truth[:, k]) < np.radians(0.5)
             row["n_large"] = int((~small).sum())
@@ -94,11 +99,11 @@ def main() -> None:
                           "windows": len(pred), "rows": rows, "cross_corr": np.round(cross, 3).tolist()}))
         return
     print(f"{args.ckpt} (step {pre.step}) on {args.preset}/{args.seq}, {len(pred)} windows")
-    print("| axis | truth std | pred std | corr | corr, |truth| < 0.5 deg | corr, larger | windows larger | -grad toward truth |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| axis | truth std | pred std | corr | gain | corr, |truth| < 0.5 deg | corr, larger | windows larger | -grad toward truth |")
+    print("|---|---|---|---|---|---|---|---|---|")
     fmt = lambda v: "n/a" if v is None else f"{v:+.2f}"  # noqa: E731
     for r in rows:
-        print(f"| {r['axis']} | {r['truth_std']:.4f} | {r['pred_std']:.4f} | {r['corr']:+.2f} | {fmt(r.get('corr_small'))} | "
+        print(f"| {r['axis']} | {r['truth_std']:.4f} | {r['pred_std']:.4f} | {r['corr']:+.2f} | {r['gain']:+.2f} | {fmt(r.get('corr_small'))} | "
               f"{fmt(r.get('corr_large'))} | {r.get('n_large', '')} | "
               + (f"{r['grad_points_to_truth']:.2f}" if "grad_points_to_truth" in r else "") + " |")
     print("\nCorrelation of each predicted axis (rows) with each true axis (columns):")

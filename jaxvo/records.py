@@ -12,6 +12,7 @@ resumption may change (`RESUMABLE_FIELDS`).
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import jaxvo
@@ -22,6 +23,9 @@ CONFIG_FILE = "config.json"
 # Fields that may change between a run and its resumption.
 RESUMABLE_FIELDS = ("name", "train.steps", "train.checkpoint_every", "train.val_every", "train.val_seq",
                     "train.val_frames")
+# The directory name of a rendered dataset (jaxvo.data.synth.cache.dataset_key): it names the
+# frames (preset, seed, size, frames, renderer version) wherever the cache lives.
+_SYNTH_KEY = re.compile(r"[A-Za-z0-9_]+-seed\d+-\d+x\d+-n\d+-r\d+")
 
 
 def record(cfg: Config, data: dict | None = None) -> dict:
@@ -64,10 +68,27 @@ def _with_defaults(config: dict) -> dict:
         return config
 
 
+def data_root_key(root):
+    """A record's `data.root` as compared: a rendered dataset as `synth:<key>` whether the run
+    rendered it itself (`synth:<key>`) or was handed its cache directory (`--data .../<key>`, as
+    experiments/zoo.py does); any other root as it is."""
+    if not isinstance(root, str):
+        return root
+    name = root.removeprefix("synth:") if root.startswith("synth:") else Path(root).name
+    return f"synth:{name}" if _SYNTH_KEY.fullmatch(name) else root
+
+
+def _data(rec: dict) -> dict:
+    data = dict(rec.get("data", {}))
+    if "root" in data:
+        data["root"] = data_root_key(data["root"])
+    return data
+
+
 def differences(saved: dict, requested: dict, ignore=RESUMABLE_FIELDS) -> list[str]:
     """`field: saved -> requested` lines for every differing field of two records' configs+data."""
-    a = _flat({"config": _with_defaults(saved.get("config", {})), "data": saved.get("data", {})})
-    b = _flat({"config": requested.get("config", {}), "data": requested.get("data", {})})
+    a = _flat({"config": _with_defaults(saved.get("config", {})), "data": _data(saved)})
+    b = _flat({"config": requested.get("config", {}), "data": _data(requested)})
     skip = {f"config.{f}" for f in ignore}
     # The data a run trains on is compared through the record's `data` (root, which names the
     # rendered frames, and sequences); the data config only says what to render by default.

@@ -160,6 +160,20 @@ def test_record_roundtrip_and_differences():
     assert from_dict(json.loads(json.dumps(to_dict(_cfg(5))))) == _cfg(5)
 
 
+def test_a_rendered_dataset_is_the_same_data_by_name_or_by_cache_path():
+    """A run that rendered its data (`synth:<key>`) resumes when a script hands it the cache
+    directory of the same key (experiments/zoo.py), and the other way round; another key or a
+    real dataset root still differs."""
+    key = "town_sunny-seed0-32x96-n200-r1"
+    rec = lambda root: records.record(_cfg(5), {"root": root, "seqs": ["00"]})  # noqa: E731
+    assert records.differences(rec(f"synth:{key}"), rec(f"/root/.cache/jaxvo/synth/{key}")) == []
+    assert records.differences(rec(f"/elsewhere/cache/{key}"), rec(f"synth:{key}")) == []
+    (diff,) = records.differences(rec(f"synth:{key}"), rec("/root/.cache/jaxvo/synth/town_sunny-seed1-32x96-n200-r1"))
+    assert diff.startswith("data.root: 'synth:town_sunny-seed0")
+    assert records.differences(rec("/data/kitti"), rec("/data/kitti2")) != []
+    assert records.data_root_key("/data/kitti") == "/data/kitti"
+
+
 def test_a_run_recorded_before_a_new_field_existed_still_matches():
     new = records.record(_cfg(5), {"root": "x", "seqs": ["00"]})
     old = json.loads(json.dumps(new))
