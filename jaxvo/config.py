@@ -11,7 +11,7 @@ import ast
 import dataclasses
 from typing import Any
 
-from jaxvo.modes import OBJECTIVES, ONLINE_MODES, OPTIMIZERS
+from jaxvo.modes import OBJECTIVES, ONLINE_MODES, OPTIMIZERS, REMAT
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,6 +45,10 @@ class ModelConfig:
     max_depth: float = 100.0  # m
     pose_scale: float = 0.01  # pose head output multiplier (SfMLearner: 0.01)
     norm_eps: float = 1e-5  # epsilon of LayerNorm
+    # Rematerialisation (jax.checkpoint, jaxvo/nets/remat.py): "encoders" keeps only each
+    # encoder's inputs and outputs for the backward and recomputes the rest (memory against
+    # time; the values and gradients are the same). "none" stores every activation.
+    remat: str = "none"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -278,6 +282,7 @@ def adapt_stride(cfg: Config) -> int:
 
 
 _CHOICES = {
+    ("model", "remat"): REMAT,
     ("loss", "l1"): ("sum", "mean"),
     ("meta", "align"): ("window", "frame"),
     ("meta", "lstm_state"): ("window", "stream"),

@@ -1,4 +1,5 @@
-"""The names of the online-adaptation rules, the pretraining objectives and the run-time optimisers.
+"""The names of the online-adaptation rules, the pretraining objectives, the run-time optimisers
+and the rematerialisation policies.
 
 One JAX-free place that the CLI (`--online` choices, `--help` stays fast), the config checks,
 the jitted steps (`jaxvo.meta.online`) and the tables (`jaxvo.run.demo`) all read.
@@ -11,6 +12,7 @@ ONLINE_MODES = ("none", "naive", "meta")  # frozen; Eq. 2; Eq. 3
 # (`jaxvo.config.RENAMED_VALUES`).
 OBJECTIVES = ("meta", "naive")
 OPTIMIZERS = ("sgd", "adam")  # adapt.optimizer: Eq. 2 / Eq. 3's plain step, or Adam at adapt.lr
+REMAT = ("none", "encoders")  # model.remat: what the backward recomputes (jaxvo/nets/remat.py)
 
 
 def meta_gradient(first_order: bool | None) -> str | None:

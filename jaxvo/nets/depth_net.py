@@ -8,6 +8,7 @@ from flax import nnx
 from jaxvo.config import ModelConfig
 from jaxvo.nets.conv_lstm import LSTMState
 from jaxvo.nets.encoders import encoder_class
+from jaxvo.nets.remat import run_encoder
 from jaxvo.nets.statistics import Alignment
 from jaxvo.nets.unet import Decoder
 
@@ -19,6 +20,7 @@ class DepthNet(nnx.Module):
 
     def __init__(self, cfg: ModelConfig, *, rngs: nnx.Rngs):
         kw = dict(eps=cfg.norm_eps, rngs=rngs)
+        self.remat = cfg.remat
         self.encoder = encoder_class(cfg.encoder)(3, cfg.depth_channels, cfg.depth_kernels, "depth",
                                lstm_kernel=cfg.lstm_kernel, use_lstm=cfg.conv_lstm, **kw)
         self.decoder = Decoder(cfg.depth_channels, "depth", num_scales=cfg.num_scales, out_channels=1, **kw)
@@ -27,7 +29,7 @@ class DepthNet(nnx.Module):
     def __call__(self, frames: jax.Array, ctx: Alignment, state: LSTMState | None):
         """Returns (`disp`, `depth`) lists over scales, finest first, `(B, N, H_s, W_s, 1)`, the
         ConvLSTM state and the layers' statistics."""
-        skips, state, enc_stats = self.encoder((frames - IMAGE_MEAN) / IMAGE_STD, ctx, state)
+        skips, state, enc_stats = run_encoder(self.encoder, (frames - IMAGE_MEAN) / IMAGE_STD, ctx, state, self.remat)
         sig, dec_stats = self.decoder(skips, frames.shape[2:4], ctx)
         disp = [self.disp_min + (self.disp_max - self.disp_min) * s for s in sig]
         return disp, [1.0 / d for d in disp], state, enc_stats | dec_stats

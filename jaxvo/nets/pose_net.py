@@ -19,6 +19,7 @@ from jaxvo.nets.conv_lstm import LSTMState
 from jaxvo.nets.depth_net import IMAGE_MEAN, IMAGE_STD
 from jaxvo.nets.encoders import encoder_class
 from jaxvo.nets.layers import Collected, ConvNorm, DenseNorm
+from jaxvo.nets.remat import run_encoder
 from jaxvo.nets.statistics import Alignment
 
 
@@ -47,6 +48,7 @@ class PoseNet(nnx.Module):
     def __init__(self, cfg: ModelConfig, *, rngs: nnx.Rngs):
         kw = dict(eps=cfg.norm_eps, rngs=rngs)
         self.coords = cfg.pose_coords
+        self.remat = cfg.remat
         self.encoder = encoder_class(cfg.encoder)(10 if cfg.pose_coords else 8, cfg.pose_channels, cfg.pose_kernels, "pose",
                                lstm_kernel=cfg.lstm_kernel, use_lstm=cfg.conv_lstm, **kw)
         c = cfg.pose_channels[-1]
@@ -72,7 +74,7 @@ class PoseNet(nnx.Module):
         x = jnp.concatenate([images[:, :-1], images[:, 1:], nd[:, :-1], nd[:, 1:]], axis=-1)
         if self.coords:
             x = jnp.concatenate([x, jnp.broadcast_to(pixel_coords(*x.shape[2:4]), (*x.shape[:4], 2))], axis=-1)
-        skips, state, stats = self.encoder(x, ctx, state)
+        skips, state, stats = run_encoder(self.encoder, x, ctx, state, self.remat)
         rot, rot_stats = self.rotation(skips[-1], ctx)
         trans, trans_stats = self.translation(skips[-1], ctx)
         vec = jnp.concatenate([rot, trans], axis=-1)

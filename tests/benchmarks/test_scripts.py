@@ -81,3 +81,15 @@ def test_pretrain_throughput_summary_by_hand():
     assert s["steps_per_s"] == pytest.approx(1.5) and s["frames_per_s"] == pytest.approx(12.0)
     assert s["step_ms"] == pytest.approx(500.0) and s["data_wait_ms"] == pytest.approx(100.0)
     assert s["idle_fraction"] == pytest.approx(0.4 / 2.0)
+
+
+def test_memory_estimate_sizes_a_step_without_running_it(micro, tmp_path, capsys):
+    rows = _load("memory_estimate").main(["--config", micro, "--batch", "2", "--steps", "forward", "--remat", "encoders",
+                                          "--budgets-gb", "1e-9,24", "--out", str(tmp_path / "m.jsonl")])
+    (row,) = rows
+    assert row["bench"] == "memory_estimate" and row["remat"] == "encoders" and row["batch"] == 2 and "jax" in row
+    assert row["args_mb"] > 0 and row["step_mb"] == pytest.approx(row["temp_mb"] + row["args_mb"] + row["out_mb"], abs=2e-3)
+    assert row["total_mb"] == pytest.approx(row["step_mb"] + row["train_state_mb"], abs=2e-3)
+    assert row["train_state_mb"] == pytest.approx(3 * row["params"] * 4 / 2**20, abs=1e-3)
+    assert row["fits"] == {"1e-09GB": False, "24GB": True}
+    assert json.loads((tmp_path / "m.jsonl").read_text()) == json.loads(capsys.readouterr().out.strip())
