@@ -8,6 +8,8 @@ learning.
 
     python experiments/vo_quality.py --config configs/cpu_vo.py --seeds 0 --frames 600
     python experiments/vo_quality.py --config configs/cpu_vo.py --seeds 0 --no-pretrain   # the latest checkpoint as it is
+    python experiments/vo_quality.py --config configs/mini_batch8_wide.py --seeds 0 --presets town_sunny --no-indoor
+        # the source's own look on its unseen sequence 09 (not the issue's test; vo_quality_town_sunny.*)
 """
 
 import common
@@ -22,6 +24,8 @@ INDOOR, INDOOR_FRAMES = "room_fr2desk", 300  # 10 s at 30 Hz
 def _options(p) -> None:
     p.add_argument("--frames", type=int, default=600, help="frames per driving sequence (default 600)")
     p.add_argument("--seq", default="09", help="driving sequence id of each target preset (default 09)")
+    p.add_argument("--presets", default=",".join(DRIVING),
+                   help=f"driving presets (default {','.join(DRIVING)}; others write vo_quality_<presets>.*)")
     p.add_argument("--no-indoor", action="store_true", help="leave out the TUM-layout indoor sequence")
     p.add_argument("--no-pretrain", action="store_true",
                    help="adapt from the checkpoints on disk as they are (a run still training: its latest step)")
@@ -34,12 +38,16 @@ def main() -> None:
             for label, mode in (("learned, frozen", "none"), ("learned, naive online", "naive"),
                                 ("learned, meta online", "meta"))]
     h, w = s.size
-    targets = [Target(p, o.seq, o.frames, s.size) for p in DRIVING]
-    rows += s.classical_rows(targets, presets.get(DRIVING[0]).size)
+    driving = o.presets.split(",")
+    for name in driving:
+        presets.get(name)  # an unknown preset is an error naming the presets
+    targets = [Target(p, o.seq, o.frames, s.size) for p in driving]
+    rows += s.classical_rows(targets, presets.get(driving[0]).size)
     if not o.no_indoor:
         # Rendered at 4:3 and resized to the model's size by the loader, as real TUM frames would be.
         targets.append(Target(INDOOR, "00", INDOOR_FRAMES, (max(h, 96), max(h, 96) * 4 // 3)))
-    common.run(s, "vo_quality", f"Issue 12: learned VO vs classical, town_sunny 00-08 -> {', '.join(t.name for t in targets)}",
+    name = "vo_quality" if driving == list(DRIVING) else "vo_quality_" + "_".join(driving)
+    common.run(s, name, f"Issue 12: learned VO vs classical, town_sunny 00-08 -> {', '.join(t.name for t in targets)}",
                rows, targets, ["meta"], pretrain=not o.no_pretrain,
                notes="Segment lengths per sequence are in the protocol line (a quarter and a half of each "
                      "path, as the driving sequences are shorter than the devkit's 100 m - 800 m). The classical "
