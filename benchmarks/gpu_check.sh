@@ -4,6 +4,7 @@
 # per mode, into one JSON-lines file. Without a GPU it says so and exits 0.
 #
 #   pip install -e ".[cuda,test]" && bash benchmarks/gpu_check.sh [OUT.jsonl]
+#   GPU_CHECK_MEMORY=1 bash benchmarks/gpu_check.sh     # also the memory plan with remat (+10 min)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 out="${1:-benchmarks/results/gpu_check.jsonl}"
@@ -20,4 +21,10 @@ timeout 240 python -m pytest -q -p no:xdist tests/meta tests/geometry tests/loss
 timeout 240 python benchmarks/meta_grad.py --config paper --batch 4 --runs 5 --out "$out"
 # 3. Online adaptation fps per mode at 128x416, N = 9.
 timeout 120 python benchmarks/online_fps.py --config paper --windows 9 --sizes 128x416 --frames 60 --out "$out"
+# 4. Optional, beyond the 10 minutes (GPU_CHECK_MEMORY=1): XLA:GPU's memory plan of the
+#    meta steps with and without encoder remat (benchmarks/RESULTS.md: no effect on XLA:CPU).
+if [ "${GPU_CHECK_MEMORY:-0}" = "1" ]; then
+  timeout 600 python benchmarks/memory_estimate.py --config paper --batch 4 --steps meta_first_order,meta_exact \
+    --remat none,encoders --out "$out"
+fi
 echo "gpu_check: wrote $out"
