@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import sys
 import time
 from pathlib import Path
@@ -97,7 +98,7 @@ def main(argv=None) -> list[dict]:
             m = cfg.model
             row = {"bench": "memory_estimate", **machine(), "config": cfg.name, "step": name, "remat": remat,
                    "batch": a.batch, "height": m.height, "width": m.width, "window_len": m.window_len,
-                   "params": model.num_params(params), "compile_s": round(compile_s, 2),
+                   "params": sum(math.prod(x.shape) for x in jax.tree.leaves(params)), "compile_s": round(compile_s, 2),
                    "temp_mb": round(temp, 3), "args_mb": round(args, 3), "out_mb": round(out, 3),
                    "step_mb": round(step_mb, 3), "train_state_mb": round(3 * params_mb, 3), "total_mb": round(total, 3),
                    "fits": {f"{b:g}GB": bool(total <= HEADROOM * b * 1e9 / MB) for b in budgets}}
