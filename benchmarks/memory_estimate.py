@@ -35,7 +35,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
-
 from meta_grad import STEPS, emit, machine, step_functions  # noqa: E402
 
 from jaxvo import config  # noqa: E402

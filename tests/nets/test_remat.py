@@ -40,9 +40,9 @@ def results():
     with enable_x64():
         for remat in ("none", "encoders"):
             params, state, d_i, d_next, task = _problem(remat)
-            exact = jax.jit(lambda p, s, a, b: meta_value_and_grad(p, s, a, b, task, alpha=0.5, first_order=False))
+            exact = jax.jit(lambda p, s, a, b, task=task: meta_value_and_grad(p, s, a, b, task, alpha=0.5, first_order=False))
             (meta, _), grads = exact(params, state, d_i, d_next)
-            jaxpr = jax.make_jaxpr(lambda p, s, d: naive_value_and_grad(p, s, d, task))(params, state, d_i)
+            jaxpr = jax.make_jaxpr(lambda p, s, d, task=task: naive_value_and_grad(p, s, d, task))(params, state, d_i)
             out[remat] = (float(meta), jax.tree.map(np.asarray, grads), str(jaxpr))
     return out
 
