@@ -125,11 +125,15 @@ class TrainConfig:
     val_frames: int = 120
     # Augmentation of the pretraining windows (jaxvo/data/augment.py; issue 12, not the paper's):
     # photometric jitter strength (monodepth2: 0.2), flip and time-reversal probabilities, and
-    # the random scale-crop's largest enlargement minus 1 (SfMLearner: 0.15).
+    # the random scale-crop's largest enlargement minus 1 (SfMLearner: 0.15); the camera effects:
+    # white-balance strength, per-frame log-exposure drift and the largest pixel-noise sigma.
     aug_jitter: float = 0.0
     aug_flip: float = 0.0
     aug_reverse: float = 0.0
     aug_crop: float = 0.0
+    aug_colour: float = 0.0
+    aug_drift: float = 0.0
+    aug_noise: float = 0.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -347,6 +351,9 @@ def validate(cfg: Config) -> Config:
     need(t.batch_size >= 1, "train.batch_size", t.batch_size, "at least 1 window")
     need(0.0 <= t.aug_jitter < 1.0, "train.aug_jitter", t.aug_jitter, "a strength in [0, 1)")
     need(0.0 <= t.aug_crop <= 1.0, "train.aug_crop", t.aug_crop, "an enlargement in [0, 1] (0.15: up to 1.15x)")
+    need(0.0 <= t.aug_colour < 1.0, "train.aug_colour", t.aug_colour, "a strength in [0, 1)")
+    need(0.0 <= t.aug_drift <= 0.5, "train.aug_drift", t.aug_drift, "a per-frame log-exposure std in [0, 0.5]")
+    need(0.0 <= t.aug_noise <= 0.5, "train.aug_noise", t.aug_noise, "a pixel-noise sigma in [0, 0.5]")
     for field in ("aug_flip", "aug_reverse"):
         need(0.0 <= getattr(t, field) <= 1.0, f"train.{field}", getattr(t, field), "a probability in [0, 1]")
     need(t.steps >= 0, "train.steps", t.steps, "a step count >= 0")

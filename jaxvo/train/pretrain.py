@@ -42,7 +42,8 @@ from jaxvo.train.state import TrainState
 def step_config(cfg: Config) -> Config:
     """`cfg` without the loop-only fields, so runs differing only in those share one compile."""
     train = dataclasses.replace(cfg.train, steps=0, checkpoint_every=0, seed=0, val_every=0, val_seq="", val_frames=0,
-                                aug_jitter=0.0, aug_flip=0.0, aug_reverse=0.0, aug_crop=0.0)
+                                aug_jitter=0.0, aug_flip=0.0, aug_reverse=0.0, aug_crop=0.0,
+                                aug_colour=0.0, aug_drift=0.0, aug_noise=0.0)
     return dataclasses.replace(cfg, train=train, adapt=type(cfg.adapt)(), data=type(cfg.data)(), name="")
 
 
@@ -210,7 +211,8 @@ def pretrain(cfg: Config, run_dir, *, data_root=None, seqs=None, progress: bool 
                                       seed=seed, skip_batches=start)
         t = cfg.train
         batches = augmented(batches, seed=seed, start=start, jitter_strength=t.aug_jitter, flip_prob=t.aug_flip,
-                            reverse_prob=t.aug_reverse, crop_scale=t.aug_crop)
+                            reverse_prob=t.aug_reverse, crop_scale=t.aug_crop, colour=t.aug_colour,
+                            drift=t.aug_drift, noise=t.aug_noise)
         if cfg.loss.lambda_e > 0:
             batches = with_matches(batches, cfg.loss.epipolar_matches)
         every = max(cfg.train.checkpoint_every, 1)

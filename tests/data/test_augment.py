@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from jaxvo import config
-from jaxvo.data.augment import augment_batch, augmented, flip, jitter, scale_crop
+from jaxvo.data.augment import augment_batch, augmented, camera, flip, jitter, scale_crop
 
 
 def _batch(b=3, n=4, h=6, w=10, seed=0):
@@ -91,9 +91,44 @@ def test_crop_leaves_the_other_transforms_draws_alone():
     assert np.all(cropped["K"][:, 0, 0] >= batch["K"][:, 0, 0])
 
 
+def test_camera_effects_by_hand():
+    x = np.full((3, 1, 2, 3), 0.5, np.float32)
+    gains = np.array([1.2, 1.0, 0.8], np.float32)
+    log_e = np.log(np.array([1.0, 0.5, 1.5], np.float32))
+    noise = np.zeros_like(x)
+    noise[2, 0, 1, 0] = 0.1
+    out = camera(x, gains, log_e, noise)
+    np.testing.assert_allclose(out[0, 0, 0], [0.6, 0.5, 0.4], rtol=1e-6)  # white balance only
+    np.testing.assert_allclose(out[1, 0, 0], [0.3, 0.25, 0.2], rtol=1e-6)  # times exp(log 0.5)
+    np.testing.assert_allclose(out[2, 0, 0], [0.9, 0.75, 0.6], rtol=1e-6)
+    np.testing.assert_allclose(out[2, 0, 1], [1.0, 0.75, 0.6], rtol=1e-6)  # 0.9 + 0.1, clipped at 1
+    assert out.dtype == np.float32
+
+
+def test_camera_effects_drift_within_a_window_and_leave_the_other_draws_alone():
+    batch = _batch(b=8, n=5)
+    batch["images"] = np.full_like(batch["images"], 0.5)
+    plain = augment_batch(batch, np.random.default_rng(5), jitter_strength=0.3, reverse_prob=0.5, crop_scale=0.2)
+    drifted = augment_batch(batch, np.random.default_rng(5), jitter_strength=0.3, reverse_prob=0.5, crop_scale=0.2,
+                            drift=0.05)
+    np.testing.assert_array_equal(plain["indices"], drifted["indices"])
+    np.testing.assert_array_equal(plain["K"], drifted["K"])
+    means = drifted["images"].mean(axis=(2, 3, 4)) / plain["images"].mean(axis=(2, 3, 4))  # (B, N) frame gains
+    changed = ~np.all(np.isclose(means, 1.0), axis=1)
+    assert 0 < changed.sum() < 8  # about half the windows
+    np.testing.assert_allclose(means[:, 0], 1.0, rtol=1e-5)  # the walk starts at the first frame
+    steps = np.diff(np.log(means[changed]), axis=1)
+    assert 0.005 < np.std(steps) < 0.15
+    noisy = augment_batch(batch, np.random.default_rng(1), noise=0.05)
+    resid = noisy["images"] - batch["images"]
+    assert 0 < np.count_nonzero(np.abs(resid).max(axis=(1, 2, 3, 4))) < 8
+    assert np.abs(resid).max() < 0.5 and np.abs(resid.mean()) < 0.01  # zero-mean noise
+
+
 def test_augmented_stream_resumes_exactly():
     batches = [_batch(seed=i) for i in range(6)]
-    kw = dict(seed=3, jitter_strength=0.2, flip_prob=0.5, reverse_prob=0.5, crop_scale=0.15)
+    kw = dict(seed=3, jitter_strength=0.2, flip_prob=0.5, reverse_prob=0.5, crop_scale=0.15, colour=0.2, drift=0.02,
+              noise=0.02)
     full = list(augmented(iter(batches), start=0, **kw))
     resumed = list(augmented(iter(batches[2:]), start=2, **kw))
     for a, b in zip(full[2:], resumed):
@@ -108,6 +143,9 @@ def test_augmented_stream_resumes_exactly():
     ("train.aug_flip=1.5", "train.aug_flip=1.5: expected a probability in [0, 1]"),
     ("train.aug_jitter=-0.1", "train.aug_jitter=-0.1: expected a strength in [0, 1)"),
     ("train.aug_crop=1.5", "train.aug_crop=1.5: expected an enlargement in [0, 1]"),
+    ("train.aug_colour=1.0", "train.aug_colour=1.0: expected a strength in [0, 1)"),
+    ("train.aug_drift=-0.01", "train.aug_drift=-0.01: expected a per-frame log-exposure std in [0, 0.5]"),
+    ("train.aug_noise=0.9", "train.aug_noise=0.9: expected a pixel-noise sigma in [0, 0.5]"),
 ])
 def test_augmentation_settings_are_checked(item, message):
     with pytest.raises(ValueError, match=message.replace("[", r"\[").replace("(", r"\(").replace(")", r"\)")):
@@ -117,4 +155,5 @@ def test_augmentation_settings_are_checked(item, message):
 def test_augmentation_is_off_in_every_preset():
     for name, preset in config.PRESETS.items():
         t = preset().train
-        assert (t.aug_jitter, t.aug_flip, t.aug_reverse, t.aug_crop) == (0.0, 0.0, 0.0, 0.0), name
+        augmentation = (t.aug_jitter, t.aug_flip, t.aug_reverse, t.aug_crop, t.aug_colour, t.aug_drift, t.aug_noise)
+        assert augmentation == (0.0,) * 7, name

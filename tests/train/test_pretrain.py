@@ -221,10 +221,11 @@ def test_data_config_is_what_pretraining_renders_and_not_what_a_resume_compares(
 
 
 def test_augmented_run_resumes_exactly(runs, step, tmp_path):
-    """With jitter, flips and time reversal on, a run cut at step 4 and resumed ends where the
+    """With jitter, flips, time reversal and the camera effects on, a run cut at step 4 and resumed ends where the
     uninterrupted run ends (the draws are seeded per batch), and it trained on other windows
     than the plain run (the losses differ). The step is the shared one: augmentation is host-side."""
-    aug = ["train.aug_jitter=0.2", "train.aug_flip=0.5", "train.aug_reverse=0.5"]
+    aug = ["train.aug_jitter=0.2", "train.aug_flip=0.5", "train.aug_reverse=0.5", "train.aug_colour=0.2",
+           "train.aug_drift=0.02", "train.aug_noise=0.02"]
     a = pretrain.pretrain(_cfg(8, aug), tmp_path / "a", progress=False, step=step)
     pretrain.pretrain(_cfg(4, aug), tmp_path / "b", progress=False, step=step)
     b = pretrain.pretrain(_cfg(8, aug), tmp_path / "b", progress=False, step=step)
