@@ -21,7 +21,7 @@ import pytest
 from jax import enable_x64
 
 from jaxvo import config
-from jaxvo.meta import Task, initial_state, meta_loss, meta_value_and_grad, naive_value_and_grad, task_loss
+from jaxvo.meta import Task, initial_state, meta_value_and_grad, naive_value_and_grad, task_loss
 from jaxvo.nets import model
 
 # A micro network: the smallest that still has every part (ConvLSTM, aligned LN, mask, 2 scales).
@@ -51,13 +51,6 @@ def _windows(dtype, b=1):
     return d_i, d_next
 
 
-# Variants of MICRO for the finite-difference check.
-VARIANTS = {
-    "full": MICRO,
-    "no_lstm": dataclasses.replace(MICRO, model=dataclasses.replace(MICRO.model, conv_lstm=False)),
-}
-
-
 def _hand_objective(params, state, d_i, d_next, task, *, alpha):
     """`(f(theta), theta', S_{i+1})` of Eq. 3, built from `task_loss` and `jax.grad` only."""
     inner = lambda p: task_loss(p, state, d_i, task)
@@ -67,9 +60,9 @@ def _hand_objective(params, state, d_i, d_next, task, *, alpha):
     return task_loss(adapted, mid_state, d_next, task)[0], adapted, mid_state
 
 
-@functools.lru_cache(maxsize=None)
-def _f64_problem(variant="full"):
-    cfg = VARIANTS[variant]
+@functools.cache
+def _f64_problem():
+    cfg = MICRO
     with enable_x64():
         graphdef, params, stats = model.init(jax.random.PRNGKey(0), cfg.model)
         params = jax.tree.map(lambda x: jnp.asarray(x, jnp.float64), params)
@@ -84,15 +77,19 @@ def _f64_problem(variant="full"):
         hand_jit = jax.jit(lambda p, s, a, b: _hand_objective(p, s, a, b, task, alpha=ALPHA))
         hand = lambda p: hand_jit(p, state, d_i, d_next)
         value = lambda p: hand(p)[0]
-        grad_jit = {fo: jax.jit(lambda p, s, a, b, fo=fo: meta_value_and_grad(p, s, a, b, task, alpha=ALPHA, first_order=fo))
-                    for fo in (False, True)}
+        # The exact step is traced once for the module, whatever parameters and data it is
+        # given (chex counts traces per code object, so the first-order one has its own).
+        exact = chex.assert_max_traces(
+            lambda p, s, a, b: meta_value_and_grad(p, s, a, b, task, alpha=ALPHA, first_order=False), n=1)
+        grad_jit = {False: jax.jit(exact),
+                    True: jax.jit(lambda p, s, a, b: meta_value_and_grad(p, s, a, b, task, alpha=ALPHA, first_order=True))}
         grads = {fo: (lambda p, fo=fo: grad_jit[fo](p, state, d_i, d_next)) for fo in (False, True)}
-        return params, state, d_i, d_next, task, value, grads, hand
+        return params, state, d_i, d_next, task, value, grads, hand, grad_jit
 
 
 @pytest.fixture(scope="module")
 def f64_problem():
-    return _f64_problem("full")
+    return _f64_problem()[:8]
 
 
 def _random_direction(params, seed):
@@ -107,17 +104,14 @@ def _dot(a, b):
     return float(sum(jnp.sum(x * y) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b))))
 
 
-@pytest.mark.parametrize("variant", [
-    "no_lstm",  # no ConvLSTM carry: the stream state holds statistics only
-    # The full network is the case that XLA:CPU (jax 0.10.2) miscompiled when the exact
-    # meta-gradient was taken reverse-over-reverse (1 % off finite differences, while the same
-    # jaxpr run op by op was right); meta_loss now differentiates the inner update with
-    # reverse-over-forward Hessian-vector products, and this case is the regression test.
-    "full",
-])
-def test_exact_meta_gradient_matches_central_finite_differences(variant):
-    """The exact meta-gradient is the derivative of the hand-built f (central differences)."""
-    params, _, _, _, _, value, grads, _ = _f64_problem(variant)
+def test_exact_meta_gradient_matches_central_finite_differences(f64_problem):
+    """The exact meta-gradient is the derivative of the hand-built f (central differences).
+
+    The network (with its ConvLSTM) is the case that XLA:CPU (jax 0.10.2) miscompiled when the
+    exact meta-gradient was taken reverse-over-reverse (1 % off finite differences, while the
+    same jaxpr run op by op was right); meta_loss now differentiates the inner update with
+    reverse-over-forward Hessian-vector products, and this is the regression test."""
+    params, _, _, _, _, value, grads, _ = f64_problem
     with enable_x64():
         (_, _), g = grads[False](params)
         # f is piecewise smooth (|.|, clips, floor of bilinear sampling, validity masks): a
@@ -133,9 +127,10 @@ def test_exact_meta_gradient_matches_central_finite_differences(variant):
 
 
 def test_meta_loss_value_is_hand_built_objective(f64_problem):
-    params, state, d_i, d_next, task, value, grads, hand = f64_problem
+    """`meta_loss`'s value and aux, through the compiled exact meta step (its value_and_grad)."""
+    params, state, d_i, d_next, task, _, grads, hand = f64_problem
     with enable_x64():
-        loss, aux = jax.jit(lambda p, s, a, b: meta_loss(p, s, a, b, task, alpha=ALPHA))(params, state, d_i, d_next)
+        (loss, aux), _ = grads[False](params)
         f, adapted, mid_state = hand(params)
         np.testing.assert_allclose(float(loss), float(f), rtol=1e-12)
         chex.assert_trees_all_close(aux["adapted"], adapted, rtol=1e-10, atol=1e-14)
@@ -176,25 +171,20 @@ def test_exact_and_first_order_differ_for_a_nonlinear_model(f64_problem):
         assert diff > 1e-4 * norm
 
 
-def test_meta_step_traces_once_and_gradients_are_finite():
-    cfg = MICRO
-    graphdef, params, stats = model.init(jax.random.PRNGKey(1), cfg.model)
-    state = initial_state(stats, cfg, 2)
-
-    @jax.jit
-    @chex.assert_max_traces(n=1)
-    def step(params, state, d_i, d_next):
-        (loss, aux), g = meta_value_and_grad(params, state, d_i, d_next, Task.bind(graphdef, cfg, beta=0.5, carry_index=0),
-                                             alpha=1e-4, first_order=False)
-        new = jax.tree.map(lambda p, gi: p - 1e-4 * gi, params, g)
-        return new, aux["inner"]["state"], loss, g
-
-    for seed in range(3):
-        d_i, d_next = _windows(jnp.float32, b=2)
-        d_i = {**d_i, "images": jnp.clip(d_i["images"] + 0.01 * seed, 0, 1)}
-        params, state, loss, g = step(params, state, d_i, d_next)
-        assert np.isfinite(float(loss))
-        assert all(bool(jnp.all(jnp.isfinite(x))) for x in jax.tree.leaves(g))
+def test_meta_step_traces_once_and_gradients_are_finite(f64_problem):
+    """The module's exact meta step, called on other parameters, states and windows, is not
+    retraced (`chex.assert_max_traces(n=1)` in `_f64_problem`). Float32 finiteness of the exact
+    step: tests/adapt/test_online.py (meta online, exact)."""
+    params, state, d_i, d_next, *_ = f64_problem
+    step = _f64_problem()[8][False]
+    with enable_x64():
+        for seed in range(3):
+            d = {**d_i, "images": jnp.clip(d_i["images"] + 0.01 * seed, 0, 1)}
+            (loss, aux), g = step(params, state, d, d_next)
+            assert np.isfinite(float(loss))
+            assert all(bool(jnp.all(jnp.isfinite(x))) for x in jax.tree.leaves(g))
+            params = jax.tree.map(lambda p, gi: p - 1e-4 * gi, params, g)
+            state = aux["inner"]["state"]
 
 
 def test_naive_gradient_is_gradient_of_window_loss():

@@ -54,7 +54,9 @@ def fixed_batch(cfg):
 def test_two_device_step_matches_single_device(tmp_path, step):
     """The 2-device step (subprocess) against the single-device step of this process."""
     out = tmp_path / "two.npz"
-    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2", "JAX_PLATFORMS": "cpu"}
+    # Added to the suite's flags (tests/conftest.py: LLVM optimisation off, the compile is most of the cost).
+    flags = (os.environ.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=2").strip()
+    env = {**os.environ, "XLA_FLAGS": flags, "JAX_PLATFORMS": "cpu"}
     proc = subprocess.Popen([sys.executable, "-c", SCRIPT, str(out), os.path.dirname(__file__)], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     cfg = pretrain.step_config(override(tiny(), ["train.objective=naive"]))
