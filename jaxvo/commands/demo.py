@@ -15,7 +15,7 @@ def register(subparsers) -> None:
         "meta; print and write the t_err / r_err table and a trajectory plot.")
     p.add_argument("--out", type=Path, default=Path("out/demo"), help="output directory (default out/demo)")
     p.add_argument("--ckpt", default=None, metavar="RUN_DIR|FILE.npz", help="pretrained model (default: the shipped one)")
-    p.add_argument("--pretrain", action="store_true", help="pretrain the mini model here first (about 5 min)")
+    p.add_argument("--pretrain", action="store_true", help="pretrain the shipped model's config here first, from scratch (its wall time: jaxvo/pretrained/README.md)")
     p.add_argument("--target", default="town_fog", help="synthetic target preset, KITTI layout (default town_fog)")
     p.add_argument("--seqs", default="09,10", help="target sequence ids (default 09,10; 00-08 are the source's)")
     p.add_argument("--frames", type=int, default=300, help="frames per target sequence (default 300)")

@@ -1,9 +1,9 @@
 """`jaxvo demo`: the paper's main claim in miniature, on a CPU, in minutes.
 
 1. obtains a pretrained model: the one shipped with jaxvo (`jaxvo/pretrained/`, made by
-   `jaxvo pretrain` with the `mini` config on the synthetic source domain `town_sunny`; see
-   `jaxvo/pretrained/README.md` for its command and config), a checkpoint given with `--ckpt`,
-   or, with `--pretrain`, one pretrained here from scratch;
+   `jaxvo pretrain` on the synthetic source domain `town_sunny`; see `jaxvo/pretrained/README.md`
+   for its command and config), a checkpoint given with `--ckpt`, or, with `--pretrain`, one
+   pretrained here from scratch with the shipped model's config;
 2. renders unseen target-domain sequences (default `town_fog` 09 and 10: new streets, fog,
    overcast light, more noise), cached after the first run;
 3. runs online adaptation with `none` (frozen), `naive` (Eq. 2) and `meta` (Eq. 3) on each,
@@ -32,13 +32,19 @@ def shipped_model() -> Path:
     return Path(str(resources.files("jaxvo") / "pretrained" / SHIPPED))
 
 
+def shipped_config():
+    """The config the shipped model was pretrained with (its recipe, data and steps)."""
+    from jaxvo import model_io
+
+    return model_io.load(shipped_model()).cfg
+
+
 def _pretrain_here(out: Path, progress: bool) -> Path:
-    """Pretrains the `mini` config on its `data` (town_sunny 00-08, 200 frames each) into `out/pretrain`."""
-    from jaxvo.config import load_config
+    """Pretrains the shipped model's config on its `data` from scratch into `out/pretrain`."""
     from jaxvo.train.pretrain import pretrain
 
     run = out / "pretrain"
-    pretrain(load_config("mini"), run, progress=progress)
+    pretrain(shipped_config(), run, progress=progress)
     return run
 
 
@@ -50,7 +56,7 @@ def run_demo(out: Path, *, ckpt: str | Path | None = None, pretrain: bool = Fals
     Args:
         out: output directory.
         ckpt: a run directory or `.npz` model (default: the shipped model).
-        pretrain: pretrain a model here instead (about 5 minutes on 2 cores).
+        pretrain: pretrain the shipped model's config here instead (its time: jaxvo/pretrained/README.md).
         target: synthetic target preset (KITTI layout).
         seqs: its sequence ids (unseen in pretraining: 00-08 are the source ids).
         frames: frames per target sequence.
@@ -67,7 +73,9 @@ def run_demo(out: Path, *, ckpt: str | Path | None = None, pretrain: bool = Fals
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     if pretrain:
-        print("[1/4] pretraining the mini model on town_sunny 00-08 (meta-objective, first-order)")
+        cfg = shipped_config()
+        print(f"[1/4] pretraining the shipped model's config ({cfg.name}) from scratch on "
+              f"{cfg.data.source} {','.join(cfg.data.source_seqs)}: {cfg.train.steps} steps, {cfg.train.objective} objective")
         ckpt = _pretrain_here(out, progress)
     else:
         ckpt = Path(ckpt) if ckpt is not None else shipped_model()

@@ -38,6 +38,25 @@ def test_demo_runs_the_three_modes(tmp_path, monkeypatch, capsys):
     assert "town_fog/09 depth abs rel" in text and "per-image median scaling" in text
 
 
+def test_demo_pretrain_trains_the_shipped_config(tmp_path, monkeypatch):
+    """`jaxvo demo --pretrain` pretrains the shipped model's own recipe (config, data, steps) from scratch."""
+    from jaxvo.train import pretrain
+
+    seen = []
+
+    def stop(cfg, run, progress):
+        seen.append((cfg, run))
+        raise KeyboardInterrupt  # the demo stops here: nothing is trained
+
+    monkeypatch.setattr(pretrain, "pretrain", stop)
+    try:
+        cli.main(["demo", "--pretrain", "--out", str(tmp_path), "--no-progress"])
+    except KeyboardInterrupt:
+        pass
+    (cfg, run), = seen
+    assert cfg == model_io.load(shipped_model()).cfg and run == tmp_path / "pretrain"
+
+
 def test_demo_rejects_conflicting_flags(capsys):
     assert cli.main(["demo", "--pretrain", "--ckpt", "x.npz"]) == 2
     assert "--ckpt and --pretrain" in capsys.readouterr().err
