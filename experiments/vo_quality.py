@@ -10,6 +10,8 @@ learning.
     python experiments/vo_quality.py --config configs/cpu_vo.py --seeds 0 --no-pretrain   # the latest checkpoint as it is
     python experiments/vo_quality.py --config configs/mini_batch8_wide.py --seeds 0 --presets town_sunny --no-indoor
         # the source's own look on its unseen sequence 09 (not the issue's test; vo_quality_town_sunny.*)
+    python experiments/vo_quality.py --config configs/mini_batch8_wide_jitter.py --seeds 0 --seq 10 --no-indoor
+        # the same targets' sequence 10, held out from every choice made on 09 (vo_quality_seq10.*)
 """
 
 import common
@@ -23,7 +25,8 @@ INDOOR, INDOOR_FRAMES = "room_fr2desk", 300  # 10 s at 30 Hz
 
 def _options(p) -> None:
     p.add_argument("--frames", type=int, default=600, help="frames per driving sequence (default 600)")
-    p.add_argument("--seq", default="09", help="driving sequence id of each target preset (default 09)")
+    p.add_argument("--seq", default="09", help="driving sequence id of each target preset (default 09; others write "
+                                              "vo_quality[_<presets>]_seq<id>.*)")
     p.add_argument("--presets", default=",".join(DRIVING),
                    help=f"driving presets (default {','.join(DRIVING)}; others write vo_quality_<presets>.*)")
     p.add_argument("--no-indoor", action="store_true", help="leave out the TUM-layout indoor sequence")
@@ -46,7 +49,8 @@ def main() -> None:
     if not o.no_indoor:
         # Rendered at 4:3 and resized to the model's size by the loader, as real TUM frames would be.
         targets.append(Target(INDOOR, "00", INDOOR_FRAMES, (max(h, 96), max(h, 96) * 4 // 3)))
-    name = "vo_quality" if driving == list(DRIVING) else "vo_quality_" + "_".join(driving)
+    name = ("vo_quality" if driving == list(DRIVING) else "vo_quality_" + "_".join(driving)) + (
+        "" if o.seq == "09" else f"_seq{o.seq}")
     common.run(s, name, f"Issue 12: learned VO vs classical, town_sunny 00-08 -> {', '.join(t.name for t in targets)}",
                rows, targets, ["meta"], pretrain=not o.no_pretrain,
                notes="Segment lengths per sequence are in the protocol line (a quarter and a half of each "
