@@ -1,15 +1,15 @@
 """jaxvo.model_io: the one-file model round-trips and rejects files that do not fit; run directories load without the optimiser."""
 
 import json
-from pathlib import Path
 
 import jax
 import numpy as np
 import pytest
 
 from jaxvo import model_io, records
+from jaxvo.run.demo import shipped_model
 
-SHIPPED = Path(model_io.__file__).parent / "pretrained" / "mini-meta-town_sunny.npz"
+SHIPPED = shipped_model()
 
 
 @pytest.fixture(scope="module")
@@ -118,4 +118,4 @@ def test_format_version_newer_is_refused_and_files_without_one_still_load(pre, t
 def test_shipped_model_is_the_current_format_and_loads(pre):
     rec = json.loads(_arrays(SHIPPED)[model_io.RECORD].tobytes().decode())
     assert rec["format_version"] == model_io.FORMAT_VERSION
-    assert pre[0].cfg.name == "mini" and pre[0].cfg.loss.lambda_r == 1e-3  # loaded by the fixture
+    assert pre[0].cfg.name == "mini_batch8_wide_jitter" and pre[0].cfg.loss.lambda_r == 1e-3  # loaded by the fixture

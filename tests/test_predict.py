@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import types
-from pathlib import Path
 
 import cv2
 import numpy as np
@@ -16,8 +15,9 @@ from jaxvo.cli import main
 from jaxvo.data import image_io, synth
 from jaxvo.data.windows import resize_image
 from jaxvo.meta.task import initial_state
+from jaxvo.run.demo import shipped_model
 
-SHIPPED = Path(predict.__file__).parent / "pretrained" / "mini-meta-town_sunny.npz"
+SHIPPED = shipped_model()
 
 
 @pytest.fixture(scope="module")

@@ -18,7 +18,7 @@ def register(subparsers) -> None:
     p.add_argument("--pretrain", action="store_true", help="pretrain the shipped model's config here first, from scratch (its wall time: jaxvo/pretrained/README.md)")
     p.add_argument("--target", default="town_fog", help="synthetic target preset, KITTI layout (default town_fog)")
     p.add_argument("--seqs", default="09,10", help="target sequence ids (default 09,10; 00-08 are the source's)")
-    p.add_argument("--frames", type=int, default=300, help="frames per target sequence (default 300)")
+    p.add_argument("--frames", type=int, default=400, help="frames per target sequence (default 400)")
     add_meta_gradient_flags(p, "the meta row")
     p.add_argument("--no-baseline", action="store_true", help="no classical baseline row")
     p.add_argument("--baseline-size", default=None, metavar="HxW",

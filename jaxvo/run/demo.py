@@ -24,7 +24,7 @@ from pathlib import Path
 from jaxvo.modes import ONLINE_MODES as MODES
 from jaxvo.modes import meta_gradient
 
-SHIPPED = "mini-meta-town_sunny.npz"  # jaxvo/pretrained/<SHIPPED>
+SHIPPED = "mini_batch8_wide_jitter-town_sunny.npz"  # jaxvo/pretrained/<SHIPPED>
 
 
 def shipped_model() -> Path:
@@ -49,7 +49,7 @@ def _pretrain_here(out: Path, progress: bool) -> Path:
 
 
 def run_demo(out: Path, *, ckpt: str | Path | None = None, pretrain: bool = False, target: str = "town_fog",
-             seqs: tuple[str, ...] = ("09", "10"), frames: int = 300, first_order: bool | None = None,
+             seqs: tuple[str, ...] = ("09", "10"), frames: int = 400, first_order: bool | None = None,
              baseline: bool = True, baseline_size: tuple[int, int] | None = None, progress: bool = True) -> dict:
     """Runs the demo into `out`; returns `{'summary', 'records', 'table', 'plot'}`.
 

@@ -1,7 +1,9 @@
 """`jaxvo demo` end to end with the shipped model, on a short unseen sequence (about 2 minutes:
 three online steps compile; the classical row takes a second)."""
 
+import dataclasses
 import json
+from pathlib import Path
 
 import numpy as np
 
@@ -9,10 +11,17 @@ from jaxvo import cli, model_io
 from jaxvo.run.demo import shipped_model
 
 
-def test_shipped_model_is_the_mini_config():
+def test_shipped_model_is_the_wide_jitter_recipe():
+    """The shipped file is `configs/mini_batch8_wide_jitter.py` trained to its end (jaxvo/pretrained/README.md)."""
+    from jaxvo.config import load_config
+
     pre = model_io.load(shipped_model())
-    assert pre.cfg.name == "mini" and pre.step == pre.cfg.train.steps == 2000
+    assert pre.cfg.name == "mini_batch8_wide_jitter" and pre.step == pre.cfg.train.steps == 2000
+    recipe = load_config(str(Path(__file__).parents[2] / "configs" / "mini_batch8_wide_jitter.py"))
+    assert pre.cfg.model == recipe.model and pre.cfg.loss == recipe.loss and pre.cfg.meta == recipe.meta
+    assert dataclasses.replace(pre.cfg.train, seed=0) == dataclasses.replace(recipe.train, seed=0)
     assert (pre.cfg.model.height, pre.cfg.model.width, pre.cfg.model.window_len) == (32, 96, 3)
+    assert pre.cfg.train.aug_jitter == 0.4 and pre.cfg.model.pose_channels == (16, 32, 64)
 
 
 def test_demo_runs_the_three_modes(tmp_path, monkeypatch, capsys):
