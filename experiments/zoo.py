@@ -7,7 +7,7 @@ paper's settings on a GPU) plus overrides, pretrained on a synthetic source doma
 share a network compile once (one process).
 
     python experiments/zoo.py --models meta,standard --seeds 0,1,2
-    python experiments/zoo.py --models meta --seeds 0 --export jaxvo/pretrained/mini-meta-town_sunny.npz
+    python experiments/zoo.py --models meta --seeds 0 --config configs/mini_batch8_wide_jitter.py --export jaxvo/pretrained/mini_batch8_wide_jitter-town_sunny.npz
 """
 
 from __future__ import annotations

@@ -83,7 +83,8 @@ def run_demo(out: Path, *, ckpt: str | Path | None = None, pretrain: bool = Fals
     pre = model_io.load(ckpt)
     m = pre.cfg.model
     print(f"      config {pre.cfg.name}: {m.height}x{m.width}, N = {m.window_len}, step {pre.step}, "
-          f"pretrained {pre.cfg.train.objective}{' (first-order)' if pre.cfg.meta.first_order else ''}")
+          f"pretrained {pre.cfg.train.objective}"
+          f"{' (first-order)' if pre.cfg.train.objective == 'meta' and pre.cfg.meta.first_order else ''}")
 
     size = (m.height, m.width)
     targets = [compare.Target(target, s, frames, size) for s in seqs]
