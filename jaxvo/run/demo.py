@@ -39,12 +39,12 @@ def shipped_config():
     return model_io.load(shipped_model()).cfg
 
 
-def _pretrain_here(out: Path, progress: bool) -> Path:
-    """Pretrains the shipped model's config on its `data` from scratch into `out/pretrain`."""
+def _pretrain_here(cfg, out: Path, progress: bool) -> Path:
+    """Pretrains `cfg` on its `data` from scratch into `out/pretrain`."""
     from jaxvo.train.pretrain import pretrain
 
     run = out / "pretrain"
-    pretrain(shipped_config(), run, progress=progress)
+    pretrain(cfg, run, progress=progress)
     return run
 
 
@@ -76,7 +76,7 @@ def run_demo(out: Path, *, ckpt: str | Path | None = None, pretrain: bool = Fals
         cfg = shipped_config()
         print(f"[1/4] pretraining the shipped model's config ({cfg.name}) from scratch on "
               f"{cfg.data.source} {','.join(cfg.data.source_seqs)}: {cfg.train.steps} steps, {cfg.train.objective} objective")
-        ckpt = _pretrain_here(out, progress)
+        ckpt = _pretrain_here(cfg, out, progress)
     else:
         ckpt = Path(ckpt) if ckpt is not None else shipped_model()
         print(f"[1/4] pretrained model: {ckpt}")

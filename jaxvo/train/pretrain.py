@@ -41,9 +41,9 @@ from jaxvo.train.state import TrainState
 
 def step_config(cfg: Config) -> Config:
     """`cfg` without the loop-only fields, so runs differing only in those share one compile."""
+    augmentation = {f.name: 0.0 for f in dataclasses.fields(cfg.train) if f.name.startswith("aug_")}  # host-side
     train = dataclasses.replace(cfg.train, steps=0, checkpoint_every=0, seed=0, val_every=0, val_seq="", val_frames=0,
-                                aug_jitter=0.0, aug_flip=0.0, aug_reverse=0.0, aug_crop=0.0,
-                                aug_colour=0.0, aug_drift=0.0, aug_noise=0.0)
+                                **augmentation)
     return dataclasses.replace(cfg, train=train, adapt=type(cfg.adapt)(), data=type(cfg.data)(), name="")
 
 

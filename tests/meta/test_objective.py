@@ -83,13 +83,14 @@ def _f64_problem():
             lambda p, s, a, b: meta_value_and_grad(p, s, a, b, task, alpha=ALPHA, first_order=False), n=1)
         grad_jit = {False: jax.jit(exact),
                     True: jax.jit(lambda p, s, a, b: meta_value_and_grad(p, s, a, b, task, alpha=ALPHA, first_order=True))}
-        grads = {fo: (lambda p, fo=fo: grad_jit[fo](p, state, d_i, d_next)) for fo in (False, True)}
-        return params, state, d_i, d_next, task, value, grads, hand, grad_jit
+        # grads[fo](params) on the module's state and windows, or on others given after it.
+        grads = {fo: (lambda p, s=state, a=d_i, b=d_next, fo=fo: grad_jit[fo](p, s, a, b)) for fo in (False, True)}
+        return params, state, d_i, d_next, task, value, grads, hand
 
 
 @pytest.fixture(scope="module")
 def f64_problem():
-    return _f64_problem()[:8]
+    return _f64_problem()
 
 
 def _random_direction(params, seed):
@@ -175,8 +176,8 @@ def test_meta_step_traces_once_and_gradients_are_finite(f64_problem):
     """The module's exact meta step, called on other parameters, states and windows, is not
     retraced (`chex.assert_max_traces(n=1)` in `_f64_problem`). Float32 finiteness of the exact
     step: tests/adapt/test_online.py (meta online, exact)."""
-    params, state, d_i, d_next, *_ = f64_problem
-    step = _f64_problem()[8][False]
+    params, state, d_i, d_next, _, _, grads, _ = f64_problem
+    step = grads[False]
     with enable_x64():
         for seed in range(3):
             d = {**d_i, "images": jnp.clip(d_i["images"] + 0.01 * seed, 0, 1)}
