@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxvo.geometry.intrinsics import scale_intrinsics  # JAX-free; re-exported for the loaders
+from jaxvo.geometry.intrinsics import scale_intrinsics  # noqa: F401  (JAX-free; re-exported for the loaders)
 
 
 

@@ -294,10 +294,14 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
     body = functools.partial(rule.step, task=task, opt=online_optimizer(cfg) if rule.learns else None,
                              alpha=cfg.meta.inner_lr, first_order=bool(first_order) and rule.two_windows)
     functools.update_wrapper(body, body.func)
-    # chex counts traces per (definition stack, source, name): a unique name makes the count
-    # per step object, so several steps (modes, configs) may live in one process. A counter, not
-    # a random id: the name reaches the compiled module's name, which the persistent compilation
-    # cache keys on, so the same run in a new process must produce the same names.
+    # chex counts traces per (definition stack, source, name), fixed when it wraps: a unique name
+    # then makes the count per step object, so several steps (modes, configs) may live in one
+    # process. The wrapper is renamed afterwards to the mode alone, because that name becomes the
+    # compiled module's name, on which the persistent compilation cache keys: every step of one
+    # mode and config, in this process or another, is then the same program and compiles once.
     fo = "/first-order" if first_order and rule.two_windows else ""
-    body.__name__ = f"{body.func.__name__}[{online}{fo}/{next(_STEP_IDS)}]"
-    return jax.jit(chex.assert_max_traces(body, n=1), donate_argnums=0)
+    name = f"{body.func.__name__}[{online}{fo}]"
+    body.__name__ = f"{name}/{next(_STEP_IDS)}"
+    traced = chex.assert_max_traces(body, n=1)
+    traced.__name__ = traced.__qualname__ = name
+    return jax.jit(traced, donate_argnums=0)

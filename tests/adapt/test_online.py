@@ -1,9 +1,10 @@
 """Online adaptation: every mode end to end, causality, state threading, interruption, the
 non-finite guard, trace-once and the CLI.
 
-The network is the `tiny` config narrowed to 16x32 with 2-channel layers (like tests/meta): it
-keeps every part (ConvLSTM, aligned LN, MaskNet, 2 scales) but compiles the exact meta-gradient
-in seconds rather than minutes on a shared 2-core CPU. Compiled steps are shared through
+The network is the `tiny` config narrowed to 16x32 with 2-channel layers and one loss scale
+(tests/meta keeps two): it keeps every part (ConvLSTM, aligned LN, MaskNet) but compiles the
+exact meta-gradient in under a minute rather than many on a shared 2-core CPU (one scale halves
+the compile: 107 -> 57 s). Compiled steps are shared through
 module-scoped fixtures, so each (mode, meta-gradient) compiles once for the whole file.
 """
 
@@ -28,7 +29,8 @@ CFG = dataclasses.replace(
     config.tiny(), name="tiny-micro",
     model=dataclasses.replace(
         config.tiny().model, height=16, width=32, window_len=3, depth_channels=(2, 4), depth_kernels=(3, 3),
-        pose_channels=(2, 4), pose_kernels=(3, 3), pose_hidden=4, mask_channels=(2, 4), mask_kernels=(3, 3)),
+        pose_channels=(2, 4), pose_kernels=(3, 3), pose_hidden=4, mask_channels=(2, 4), mask_kernels=(3, 3),
+        num_scales=1),
 )
 FRAMES = 12
 N = CFG.model.window_len

@@ -27,7 +27,8 @@ CFG = dataclasses.replace(
     config.tiny(), name="tiny-micro-order",
     model=dataclasses.replace(
         config.tiny().model, height=16, width=32, window_len=3, depth_channels=(2, 4), depth_kernels=(3, 3),
-        pose_channels=(2, 4), pose_kernels=(3, 3), pose_hidden=4, mask_channels=(2, 4), mask_kernels=(3, 3)),
+        pose_channels=(2, 4), pose_kernels=(3, 3), pose_hidden=4, mask_channels=(2, 4), mask_kernels=(3, 3),
+        num_scales=1),
 )
 # Large rates, so that a wrong order of events moves the poses far beyond float noise.
 FAST = config.override(CFG, ["adapt.lr=0.05", "meta.inner_lr=0.05", "adapt.stride=1"])

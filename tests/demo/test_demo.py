@@ -1,14 +1,35 @@
-"""`jaxvo demo` end to end with the shipped model, on a short unseen sequence (about 2 minutes:
-three online steps compile; the classical row takes a second)."""
+"""`jaxvo demo` end to end on a short unseen sequence, with a micro model (the flow: every row,
+table, plot and trajectory; the three online steps compile in seconds), and the shipped model's
+identity. The shipped weights themselves run in tests/test_predict.py and tests/test_model_io.py.
+"""
 
 import dataclasses
 import json
 from pathlib import Path
 
+import jax
 import numpy as np
 
-from jaxvo import cli, model_io
+from jaxvo import cli, config, model_io, records
+from jaxvo.nets import model
 from jaxvo.run.demo import shipped_model
+
+# The micro network of tests/adapt/test_online.py (every part, 2-channel layers at 16x32, one
+# loss scale), so that its compiled steps are shared through the suite's XLA cache, with the
+# shipped model's first-order meta-gradient (the exact one is tested in tests/adapt and tests/meta).
+MICRO = dataclasses.replace(
+    config.tiny(), name="tiny-micro", meta=dataclasses.replace(config.tiny().meta, first_order=True),
+    model=dataclasses.replace(
+        config.tiny().model, height=16, width=32, window_len=3, depth_channels=(2, 4), depth_kernels=(3, 3),
+        pose_channels=(2, 4), pose_kernels=(3, 3), pose_hidden=4, mask_channels=(2, 4), mask_kernels=(3, 3),
+        num_scales=1),
+)
+
+
+def micro_model(path: Path) -> Path:
+    """A freshly initialised micro model written as a `.npz` model file."""
+    graphdef, params, stats = model.init(jax.random.PRNGKey(0), MICRO.model)
+    return model_io.save(path, model_io.Pretrained(MICRO, graphdef, params, stats, 0), records.record(MICRO))
 
 
 def test_shipped_model_is_the_wide_jitter_recipe():
@@ -27,10 +48,12 @@ def test_shipped_model_is_the_wide_jitter_recipe():
 def test_demo_runs_the_three_modes(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("JAXVO_CACHE", str(tmp_path / "cache"))
     out = tmp_path / "demo"
-    assert cli.main(["demo", "--out", str(out), "--frames", "24", "--seqs", "09", "--no-progress"]) == 0
+    ckpt = micro_model(tmp_path / "micro.npz")
+    assert cli.main(["demo", "--ckpt", str(ckpt), "--out", str(out), "--frames", "24", "--seqs", "09",
+                     "--baseline-size", "32x96", "--no-progress"]) == 0
     text = capsys.readouterr().out
     assert "frozen (none)" in text and "naive online" in text and "meta online" in text
-    assert "classical (KLT + E, 32x96)" in text  # the baseline row, on the model's images
+    assert "classical (KLT + E, 32x96)" in text  # the baseline row, on the same sequence at 32x96
     doc = json.loads((out / "demo.json").read_text())
     assert [s["online"] for s in doc["summary"]] == ["none", "naive", "meta", "classical"]
     for s in doc["summary"]:

@@ -23,7 +23,11 @@ def step():
     `train.steps` and the 2-device comparison's single-device half."""
     chex.clear_trace_counter()
     counted = chex.assert_max_traces(pretrain.step_fn, n=1)
-    return jax.jit(counted, static_argnames=("cfg", "graphdef"), donate_argnums=0)
+    # This one program runs a hundred steps or more, so it is the exception to the suite's LLVM
+    # level 0 (tests/conftest.py): level 2 compiles it in 9 s more and runs a step in 155 ms
+    # instead of 1,040 ms (tiny, batch 2, 32x96).
+    return jax.jit(counted, static_argnames=("cfg", "graphdef"), donate_argnums=0,
+                   compiler_options={"xla_backend_optimization_level": 2})
 
 
 @pytest.fixture(scope="session")
