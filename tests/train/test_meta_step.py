@@ -33,7 +33,12 @@ from jaxvo.train import state as state_lib
 STRIDE, HALVE, STEP = 2, 3, 4  # step 4 with halving every 3: one halving behind, 0.5x rates
 LR, ALPHA, WD, B1, B2, EPS = 1e-2, 0.5, 0.05, 0.9, 0.99, 1e-8
 
+# A micro network (16x32, 2-channel layers, one loss scale): the reference and the step are
+# compared leaf by leaf, which needs every kind of layer, not a large one.
 CFG = override(tiny(), [
+    "model.height=16", "model.width=32", "model.depth_channels=(2, 4)", "model.depth_kernels=(3, 3)",
+    "model.pose_channels=(2, 4)", "model.pose_kernels=(3, 3)", "model.pose_hidden=4",
+    "model.mask_channels=(2, 4)", "model.mask_kernels=(3, 3)", "model.num_scales=1",
     "train.objective=meta", "meta.first_order=True", f"train.stride={STRIDE}",
     f"train.lr_halve_every={HALVE}", f"train.lr={LR}", f"meta.inner_lr={ALPHA}",
     f"train.weight_decay={WD}", f"train.adam_b1={B1}", f"train.adam_b2={B2}",
@@ -48,7 +53,9 @@ def _batch(cfg):
     for b in range(cfg.train.batch_size):
         base = cv2.GaussianBlur(rng.random((m.height + 4 * n, m.width + 4 * n, 3)).astype(np.float32), (7, 7), 2.0)
         out.append([base[2 * i:2 * i + m.height, 3 * i:3 * i + m.width] for i in range(n)])
-    K = np.tile(np.array([[50.0, 0, 47.5], [0, 50.0, 15.5], [0, 0, 1]], np.float32), (cfg.train.batch_size, 1, 1))
+    f = 0.5 * m.width
+    K = np.tile(np.array([[f, 0, (m.width - 1) / 2], [0, f, (m.height - 1) / 2], [0, 0, 1]], np.float32),
+                (cfg.train.batch_size, 1, 1))
     return {"images": jnp.asarray(np.array(out)), "K": jnp.asarray(K)}
 
 
