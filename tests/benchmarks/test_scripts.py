@@ -93,3 +93,19 @@ def test_memory_estimate_sizes_a_step_without_running_it(micro, tmp_path, capsys
     assert row["train_state_mb"] == pytest.approx(3 * row["params"] * 4 / 2**20, abs=1e-3)
     assert row["fits"] == {"1e-09GB": False, "24GB": True}
     assert json.loads((tmp_path / "m.jsonl").read_text()) == json.loads(capsys.readouterr().out.strip())
+
+
+def test_cache_start_runs_adapt_cold_then_warm_from_one_cache(micro, tmp_path):
+    from jaxvo import model_io, records
+    from jaxvo.config import load_config
+    from jaxvo.nets import model
+
+    cfg = load_config(micro)
+    graphdef, params, stats = model.init(jax.random.PRNGKey(0), cfg.model)
+    ckpt = model_io.save(tmp_path / "micro.npz", model_io.Pretrained(cfg, graphdef, params, stats, 0), records.record(cfg))
+    rows = _load("cache_start").main(["--ckpt", str(ckpt), "--modes", "naive", "--frames", "8"])
+    assert [(r["mode"], r["cache"]) for r in rows] == [("naive", "cold"), ("naive", "warm")]
+    cold, warm = rows
+    # The cold process wrote the step to the cache; the warm one found it there and added nothing.
+    assert cold["cache_files"] > 0 and warm["cache_files"] == cold["cache_files"]
+    assert all(r["compile_s"] >= 0 and r["step_ms"] > 0 and r["shape"] == "16x32, N = 3" for r in rows)
