@@ -9,7 +9,9 @@
   programs, each run a few times on 16x32 images), and level 0 compiles 1.2-2.4x faster while
   running steps several times slower, a loss for users but a gain here (benchmarks/RESULTS.md).
   The numerics are the same operations; only the generated code's speed differs. Set
-  JAXVO_TEST_XLA_OPT=default to test with the flags a user gets.
+  JAXVO_TEST_XLA_OPT=default to test with the flags a user gets. One program is the exception:
+  the pretraining tests' shared step, which runs over a hundred steps, compiles at level 2
+  through its own `compiler_options` (tests/train/conftest.py).
 """
 
 import os
