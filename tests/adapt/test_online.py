@@ -2,10 +2,10 @@
 non-finite guard, trace-once and the CLI.
 
 The network is the `tiny` config narrowed to 16x32 with 2-channel layers and one loss scale
-(tests/meta keeps two): it keeps every part (ConvLSTM, aligned LN, MaskNet) but compiles the
-exact meta-gradient in under a minute rather than many on a shared 2-core CPU (one scale halves
-the compile: 107 -> 57 s). Compiled steps are shared through
-module-scoped fixtures, so each (mode, meta-gradient) compiles once for the whole file.
+(the multi-scale sum is tested in tests/losses): it keeps every part (ConvLSTM, aligned LN,
+MaskNet) and compiles the exact meta-gradient in about a minute on a shared 2-core CPU (one
+scale halves the compile: 107 -> 57 s). Compiled steps are shared through module-scoped
+fixtures, so each (mode, meta-gradient) compiles once for the whole file.
 """
 
 import dataclasses
