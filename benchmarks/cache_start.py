@@ -7,8 +7,9 @@ step and writes it to the cache, the second has the same shapes and should only 
 JSON line per process, with the machine and versions:
 
 - `compile_s`: the first step's time minus the median step (what `jaxvo adapt` reports in
-  `metrics.json`): XLA's compile when cold, loading the cached program when warm, plus the
-  tracing and lowering that run in both;
+  `metrics.json`): tracing, lowering and XLA's compile when cold; when warm, loading the
+  executable that the cold process kept under jaxvo's own key (`jaxvo.aot`), with no tracing;
+- `aot_files`: executables kept in the cache's `jaxvo-aot/` folder after the process;
 - `process_s`: the whole command, imports, model loading, evaluation and plots included.
 
 Issue 14's targets: cold <= 20 s, warm <= 3 s, at the shipped config.
@@ -67,6 +68,7 @@ def main(argv=None) -> list[dict]:
                              "shape": f"{m.height}x{m.width}, N = {m.window_len}", "mode": mode,
                              "first_order": metrics.get("first_order"), "cache": run,
                              "cache_files": sum(1 for f in cache.rglob("*") if f.is_file()),
+                             "aot_files": len(list(cache.glob("jaxvo-aot/*.xla"))),
                              "compile_s": round(metrics["compile_s"], 2), "step_ms": round(metrics["step_ms"], 1),
                              "process_s": round(process_s, 1), "frames": args.frames})
                 emit(rows[-1], args.out)

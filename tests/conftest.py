@@ -5,11 +5,13 @@
   modules compile the same micro network's steps (tests/adapt, tests/train), and each program is
   compiled once per run instead of once per module. Set JAXVO_TEST_XLA_CACHE=off to compile
   everything from scratch.
-- XLA:CPU's backend (LLVM) optimisation is off: the suite is bound by compile time (hundreds of
-  programs, each run a few times on 16x32 images), and level 0 compiles 1.2-2.4x faster while
-  running steps several times slower, a loss for users but a gain here (benchmarks/RESULTS.md).
-  The numerics are the same operations; only the generated code's speed differs. Set
-  JAXVO_TEST_XLA_OPT=default to test with the flags a user gets. One program is the exception:
+- XLA:CPU's backend (LLVM) optimisation is off, and so are its fusion emitters (fusions are
+  emitted the older way): the suite is bound by compile time (hundreds of programs, each run a
+  few times on 16x32 images). Level 0 compiles 1.2-2.4x faster while running steps several times
+  slower, a loss for users but a gain here (benchmarks/RESULTS.md); at level 0 the fusion
+  emitters then take most of what is left (the micro network's first-order meta step: 11.2 ->
+  4.2 s, exact 26.8 -> 17.4 s, naive 5.3 -> 2.3 s). The numerics are the same operations; only the
+  generated code differs. Set JAXVO_TEST_XLA_OPT=default to test with the flags a user gets. One program is the exception:
   the pretraining tests' shared step, which runs over a hundred steps, compiles at level 2
   through its own `compiler_options` (tests/train/conftest.py).
 """
@@ -19,7 +21,8 @@ import shutil
 import tempfile
 
 if os.environ.get("JAXVO_TEST_XLA_OPT", "0") != "default":
-    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_backend_optimization_level=0").strip()
+    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "")
+                               + " --xla_backend_optimization_level=0 --xla_cpu_use_fusion_emitters=false").strip()
 
 # The controller process imports this first and creates the directory; the workers it starts
 # inherit the variable and use the same one.

@@ -7,7 +7,7 @@ can be used by the loaders without importing JAX.
 import importlib
 
 _EXPORTS = {
-    "backproject": "camera", "pixel_grid": "camera", "project": "camera",
+    "backproject": "camera", "inverse_intrinsics": "camera", "pixel_grid": "camera", "project": "camera",
     "scale_intrinsics": "intrinsics",
     "bilinear_sample": "sampling",
     "compose": "se3", "euler_to_matrix": "se3", "from_rotation_translation": "se3", "inverse": "se3",

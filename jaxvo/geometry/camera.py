@@ -22,6 +22,25 @@ def pixel_grid(height: int, width: int, dtype=jnp.float32) -> jax.Array:
     return jnp.stack([u, v, jnp.ones_like(u)], axis=-1)
 
 
+def inverse_intrinsics(K: ArrayLike) -> jax.Array:
+    """`K^-1` of `(..., 3, 3)` matrices in closed form (adjugate over determinant).
+
+    Elementwise arithmetic instead of `jnp.linalg.inv`: on CPU that lowers to LAPACK custom
+    calls (getrf, trsm), which a program loaded from a serialized executable cannot run before
+    something else in the process has initialised LAPACK (`jaxvo.aot`); this one has none, and
+    is exact for any invertible 3x3 matrix, not only pinhole ones.
+    """
+    K = jnp.asarray(K)
+    chex.assert_shape(K, (..., 3, 3))
+    (a, b, c), (d, e, f), (g, h, i) = (tuple(K[..., r, col] for col in range(3)) for r in range(3))
+    cof = jnp.stack([
+        jnp.stack([e * i - f * h, c * h - b * i, b * f - c * e], -1),
+        jnp.stack([f * g - d * i, a * i - c * g, c * d - a * f], -1),
+        jnp.stack([d * h - e * g, b * g - a * h, a * e - b * d], -1)], -2)  # adjugate
+    det = a * (e * i - f * h) + b * (f * g - d * i) + c * (d * h - e * g)
+    return cof / det[..., None, None]
+
+
 def backproject(depth: ArrayLike, K: ArrayLike) -> jax.Array:
     """Camera-frame 3-D points of every pixel, `D(p) K^-1 p`.
 
@@ -35,7 +54,7 @@ def backproject(depth: ArrayLike, K: ArrayLike) -> jax.Array:
     depth, K = jnp.asarray(depth), jnp.asarray(K)
     chex.assert_rank([depth, K], [4, 3])
     _, h, w, _ = depth.shape
-    rays = jnp.einsum("bij,hwj->bhwi", jnp.linalg.inv(K), pixel_grid(h, w, depth.dtype))
+    rays = jnp.einsum("bij,hwj->bhwi", inverse_intrinsics(K), pixel_grid(h, w, depth.dtype))
     return rays * depth
 
 

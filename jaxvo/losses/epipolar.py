@@ -24,6 +24,8 @@ import chex
 import jax
 import jax.numpy as jnp
 
+from jaxvo.geometry.camera import inverse_intrinsics
+
 
 def skew(v: jax.Array) -> jax.Array:
     """`(..., 3)` -> `(..., 3, 3)` cross-product matrices `[v]_x`."""
@@ -63,7 +65,7 @@ def epipolar_loss(T_prev_cur: jax.Array, matches: jax.Array, weight: jax.Array, 
         scalar loss (0 when every weight is 0).
     """
     chex.assert_rank([T_prev_cur, matches, weight, K], [3, 3, 2, 3])
-    Kinv = jnp.linalg.inv(K)
+    Kinv = inverse_intrinsics(K)
 
     def normalised(uv):
         h = jnp.concatenate([uv, jnp.ones_like(uv[..., :1])], -1)

@@ -56,7 +56,8 @@ import jax.flatten_util
 import jax.numpy as jnp
 import optax
 
-from jaxvo.config import Config, ModelConfig, adapt_stride
+from jaxvo import aot
+from jaxvo.config import Config, ModelConfig, adapt_stride, to_dict
 from jaxvo.geometry import pose_vec_to_matrix
 from jaxvo.meta.objective import meta_value_and_grad, naive_value_and_grad
 from jaxvo.meta.task import StreamState, Task, initial_state, task_loss
@@ -282,11 +283,14 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
         first_order: meta only: the first-order meta-gradient instead of the exact one.
 
     Returns:
-        a jitted function of `(OnlineState, {'images' (1, N, H, W, 3), 'K' (1, 3, 3)})` returning
-        the new state and `{'T_prev_cur' (N - 1, 4, 4), 'loss' (), 'depth' (N, H, W) (network
-        units, from the forward the poses came from), 'update_norm', 'inner_norm', 'align_drift'}`. The state is donated; the
-        function may be traced only once (`chex.assert_max_traces`, counted per returned
-        object); reuse it across sequences of the same config to compile once.
+        a jitted function of `(OnlineState, {'images' (1, N, H, W, 3), 'K' (1, 3, 3)})`
+        returning the new state and `{'T_prev_cur' (N - 1, 4, 4), 'loss' (), 'depth' (N, H, W)
+        (network units, from the forward the poses came from), 'update_norm', 'inner_norm',
+        'align_drift'}`. The state is donated; the function may be traced only once
+        (`chex.assert_max_traces`, counted per returned object); reuse it across sequences of
+        the same config to compile once. It is a `jaxvo.aot.Cached`: where the persistent
+        cache is enabled, its executable is kept there and a later process loads it without
+        tracing.
     """
     check_mode(cfg, online)
     rule = RULES[online]
@@ -296,12 +300,18 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
     functools.update_wrapper(body, body.func)
     # chex counts traces per (definition stack, source, name), fixed when it wraps: a unique name
     # then makes the count per step object, so several steps (modes, configs) may live in one
-    # process. The wrapper is renamed afterwards to the mode alone, because that name becomes the
-    # compiled module's name, on which the persistent compilation cache keys: every step of one
-    # mode and config, in this process or another, is then the same program and compiles once.
+    # process. The wrapper is renamed afterwards to the mode alone; `aot.cached` then names each
+    # compiled program `<mode>-<key of its config sections and shapes>`, on which the persistent
+    # compilation cache keys: every step of one mode and config, in this process or another, is
+    # the same program and compiles once.
     fo = "/first-order" if first_order and rule.two_windows else ""
     name = f"{body.func.__name__}[{online}{fo}]"
     body.__name__ = f"{name}/{next(_STEP_IDS)}"
     traced = chex.assert_max_traces(body, n=1)
     traced.__name__ = traced.__qualname__ = name
-    return jax.jit(traced, donate_argnums=0)
+    # Its executable is also kept under a key of jaxvo's own (mode, config, shapes, source,
+    # toolchain), so that a later process loads it without tracing or lowering (`jaxvo.aot`).
+    # The step depends on these sections only (Task.bind, online_optimizer, adapt_stride): runs
+    # and tests whose configs differ elsewhere (name, train, data) share one program.
+    parts = {"online": online, "first_order": bool(fo), **{k: to_dict(cfg)[k] for k in ("model", "loss", "meta", "adapt")}}
+    return aot.cached(traced, name=name, parts=parts, donate_argnums=0)

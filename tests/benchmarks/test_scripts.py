@@ -108,4 +108,5 @@ def test_cache_start_runs_adapt_cold_then_warm_from_one_cache(micro, tmp_path):
     cold, warm = rows
     # The cold process wrote the step to the cache; the warm one found it there and added nothing.
     assert cold["cache_files"] > 0 and warm["cache_files"] == cold["cache_files"]
+    assert cold["aot_files"] >= 1 and warm["aot_files"] == cold["aot_files"]  # the step, loaded
     assert all(r["compile_s"] >= 0 and r["step_ms"] > 0 and r["shape"] == "16x32, N = 3" for r in rows)

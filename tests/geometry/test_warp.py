@@ -167,3 +167,16 @@ def test_warp_gradients_match_central_finite_differences():
                   - float(f(vec0 - eps * dvec, depth0 - eps * ddepth))) / (2 * eps)
             np.testing.assert_allclose(float(analytic), fd, rtol=1e-5, atol=1e-6)
         assert float(jnp.abs(g_vec).max()) > 1.0
+
+
+def test_inverse_intrinsics_matches_numpy_and_has_no_custom_call():
+    """Closed-form K^-1 (adjugate) against `np.linalg.inv` on pinhole, skewed and general
+    matrices, batched; and no LAPACK custom call in its program (jaxvo.aot loads such programs
+    in processes that have not initialised LAPACK)."""
+    rng = np.random.default_rng(0)
+    Ks = np.stack([np.asarray(_K()[0], np.float64), [[500.0, 2.0, 320.0], [0, 480.0, 240.0], [0, 0, 1]],
+                   rng.normal(size=(3, 3)) + 3 * np.eye(3)])
+    with enable_x64():
+        np.testing.assert_allclose(camera.inverse_intrinsics(jnp.asarray(Ks)), np.linalg.inv(Ks), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(camera.inverse_intrinsics(_K(2)), np.linalg.inv(np.asarray(_K(2))), rtol=1e-6)
+    assert "custom_call" not in jax.jit(camera.inverse_intrinsics).lower(_K(2)).as_text()
