@@ -229,12 +229,12 @@ def step_functions(cfg, graphdef) -> dict:
     }
 
 
-def measure(name: str, fn, inputs: tuple, runs: int) -> tuple[dict, object]:
-    """Compiles and times one step -> (row, the last result)."""
+def measure(name: str, fn, inputs: tuple, runs: int, options: dict | None = None) -> tuple[dict, object]:
+    """Compiles (with XLA compiler `options`, if any) and times one step -> (row, the last result)."""
     trim()
     with PeakRSS() as compile_mem:
         t0 = time.perf_counter()
-        traced = jax.jit(fn).trace(*inputs)
+        traced = jax.jit(fn, compiler_options=options or None).trace(*inputs)
         t1 = time.perf_counter()
         lowered = traced.lower()
         t2 = time.perf_counter()
@@ -316,12 +316,33 @@ def parse(argv=None) -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=0, help="random-init seed")
     p.add_argument("--cache", default=None, metavar="DIR", help="synthetic data cache (default $JAXVO_CACHE or ~/.cache/jaxvo/synth)")
     p.add_argument("--out", default=None, metavar="FILE", help="also append the JSON lines to FILE")
+    p.add_argument("--xla-option", action="append", default=[], metavar="KEY=VALUE",
+                   help="an XLA compiler option for every measured program, e.g. xla_cpu_use_fusion_emitters=false "
+                        "(jax.jit's compiler_options; repeatable)")
     p.add_argument("--child", default=None, help=argparse.SUPPRESS)  # --isolate: directory for this step's result
     args = p.parse_args(argv)
+    try:
+        args.xla_options = dict(_option(o) for o in args.xla_option)
+    except ValueError as e:
+        p.error(f"--xla-option: {e}")
     bad = set(args.steps.split(",")) - set(STEPS)
     if bad:
         p.error(f"--steps: unknown {', '.join(sorted(bad))}; expected a subset of {','.join(STEPS)}")
     return args
+
+
+def _option(text: str) -> tuple[str, object]:
+    """`KEY=VALUE` -> (key, value as a bool, an int or the string)."""
+    key, sep, value = text.partition("=")
+    if not sep or not key:
+        raise ValueError(f"{text!r} is not KEY=VALUE")
+    low = value.lower()
+    if low in ("true", "false"):
+        return key, low == "true"
+    try:
+        return key, int(value)
+    except ValueError:
+        return key, value
 
 
 def run_steps(args, names) -> tuple[list[dict], dict, dict]:
@@ -333,10 +354,10 @@ def run_steps(args, names) -> tuple[list[dict], dict, dict]:
     m = cfg.model
     shared = {"config": cfg.name, "batch": args.batch, "height": m.height, "width": m.width, "window_len": m.window_len,
               "params": model.num_params(params), "init": init, "data": data, "beta": feature_beta(cfg),
-              "inner_lr": cfg.meta.inner_lr, "isolated": bool(args.child)}
+              "inner_lr": cfg.meta.inner_lr, "isolated": bool(args.child), "xla_options": args.xla_options}
     rows, grads = [], {}
     for name in names:
-        row, out = measure(name, fns[name], (params, state, d_i, d_next), args.runs)
+        row, out = measure(name, fns[name], (params, state, d_i, d_next), args.runs, args.xla_options)
         rows.append(row)
         if name.startswith("meta"):
             grads[name] = flat_by_net(out)
@@ -349,6 +370,7 @@ def run_isolated(args, names) -> tuple[list[dict], dict, dict]:
     flags = [f"--{k}={v}" for k, v in (("config", args.config), ("ckpt", args.ckpt), ("height", args.height),
                                         ("width", args.width), ("window", args.window), ("batch", args.batch),
                                         ("runs", args.runs), ("seed", args.seed), ("cache", args.cache)) if v is not None]
+    flags += [f"--xla-option={o}" for o in args.xla_option]
     rows, grads, shared = [], {}, {}
     with tempfile.TemporaryDirectory() as tmp:
         for name in names:
