@@ -110,3 +110,38 @@ def test_cache_start_runs_adapt_cold_then_warm_from_one_cache(micro, tmp_path):
     assert cold["cache_files"] > 0 and warm["cache_files"] == cold["cache_files"]
     assert cold["aot_files"] >= 1 and warm["aot_files"] == cold["aot_files"]  # the step, loaded
     assert all(r["compile_s"] >= 0 and r["step_ms"] > 0 and r["shape"] == "16x32, N = 3" for r in rows)
+
+
+def test_op_profile_classes_and_counts_the_convolutions_of_a_gradient():
+    """Two convolutions (stride 1, stride 2) and their gradient: every HLO convolution gets its
+    class, and each class's FLOPs match the hand count (forward = input gradient = weight gradient)."""
+    op = _load("op_profile")
+    dn = ("NHWC", "HWIO", "NHWC")
+
+    def f(x, w1, w2):
+        y = jnp.tanh(jax.lax.conv_general_dilated(x, w1, (1, 1), "SAME", dimension_numbers=dn))
+        return jnp.sum(jnp.tanh(jax.lax.conv_general_dilated(y, w2, (2, 2), "SAME", dimension_numbers=dn)) ** 2)
+
+    x, w1, w2 = jnp.ones((1, 16, 24, 4)), jnp.full((3, 3, 4, 8), 0.1), jnp.full((3, 3, 8, 8), 0.1)
+    text = jax.jit(jax.grad(f, argnums=(0, 1, 2))).lower(x, w1, w2).compile().as_text()
+    by_class: dict = {}
+    for i in op.hlo_classes(text).values():
+        if i["flops"]:
+            by_class[i["cls"]] = by_class.get(i["cls"], 0.0) + i["flops"]
+    fwd1, fwd2 = 2 * 16 * 24 * 8 * 4 * 9, 2 * 8 * 12 * 8 * 8 * 9
+    assert by_class["conv fwd"] == pytest.approx(fwd1 + fwd2)
+    assert by_class["conv wgrad"] == pytest.approx(fwd1 + fwd2)
+    assert by_class.get("conv dgrad", 0.0) + by_class.get("conv dgrad strided", 0.0) == pytest.approx(fwd1 + fwd2)
+    assert set(by_class) <= {"conv fwd", "conv dgrad", "conv dgrad strided", "conv wgrad"}
+
+
+def test_op_profile_attributes_the_profiled_step_to_classes(micro, tmp_path, capsys):
+    rows = _load("op_profile").main(["--config", micro, "--step", "train", "--runs", "2", "--top", "3",
+                                     "--peak-size", "256", "--cache", str(tmp_path / "synth")])
+    classes = [r for r in rows if r["bench"] == "op_profile_class"]
+    (summary,) = [r for r in rows if r["bench"] == "op_profile"]
+    assert len([r for r in rows if r["bench"] == "op_profile_op"]) == 3
+    assert {"conv fwd", "conv wgrad", "elementwise"} <= {r["class"] for r in classes}
+    assert sum(r["share"] for r in classes) == pytest.approx(1.0, abs=1e-3)
+    assert summary["thunk_ms"] > 0 and summary["unmatched_ms"] == 0 and summary["limiting_class"] in {r["class"] for r in classes}
+    assert len(capsys.readouterr().out.splitlines()) == len(rows)
