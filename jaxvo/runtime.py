@@ -4,6 +4,7 @@ One place for what every command, experiment and benchmark needs to say where it
 
     UserError                  bad input; the CLI prints it as one line and exits 2
     enable_compilation_cache   JAX's persistent cache at $JAXVO_XLA_CACHE (~/.cache/jaxvo/xla)
+    step_compiler_options      XLA options for one compiled step on this backend
     machine()                  CPU model, cores, load, device, versions, XLA flags (a JSON dict)
     rss_mb(), peak_rss_mb(),   current, peak and resettable-peak resident memory of this
     hwm_mb()                   process (MiB)
@@ -34,6 +35,27 @@ def enable_compilation_cache() -> str | None:
     jax.config.update("jax_compilation_cache_dir", path)
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
     return path
+
+
+# XLA:CPU's legacy emitters instead of its fusion emitters, for the exact meta step only: 8-12 %
+# faster in three paired runs at the shipped config, where the first-order step moved within
+# noise (benchmarks/RESULTS.md, "Fusion emitters for the exact meta step").
+_CPU_EXACT_META = {"xla_cpu_use_fusion_emitters": False}
+
+
+def step_compiler_options(*, exact_meta: bool) -> dict:
+    """XLA compiler options for one compiled step (`jax.jit(..., compiler_options=...)`).
+
+    Args:
+        exact_meta: the step takes the exact meta-gradient (through the inner gradient).
+
+    Returns:
+        on a CPU backend, for the exact meta step, the options above; otherwise `{}` (XLA's
+        defaults; GPUs are left to be measured).
+    """
+    import jax
+
+    return dict(_CPU_EXACT_META) if exact_meta and jax.default_backend() == "cpu" else {}
 
 
 def cpu_model() -> str:

@@ -62,6 +62,7 @@ from jaxvo.geometry import pose_vec_to_matrix
 from jaxvo.meta.objective import meta_value_and_grad, naive_value_and_grad
 from jaxvo.meta.task import StreamState, Task, initial_state, task_loss
 from jaxvo.modes import ONLINE_MODES as MODES, OPTIMIZERS
+from jaxvo.runtime import step_compiler_options
 
 _STEP_IDS = itertools.count()  # numbers the steps `make_step` builds in this process
 
@@ -313,5 +314,8 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
     # toolchain), so that a later process loads it without tracing or lowering (`jaxvo.aot`).
     # The step depends on these sections only (Task.bind, online_optimizer, adapt_stride): runs
     # and tests whose configs differ elsewhere (name, train, data) share one program.
-    parts = {"online": online, "first_order": bool(fo), **{k: to_dict(cfg)[k] for k in ("model", "loss", "meta", "adapt")}}
-    return aot.cached(traced, name=name, parts=parts, donate_argnums=0)
+    # On CPU the exact meta step compiles with options of its own (`runtime.step_compiler_options`).
+    options = step_compiler_options(exact_meta=online == "meta" and not fo)
+    parts = {"online": online, "first_order": bool(fo), "compiler_options": options,
+             **{k: to_dict(cfg)[k] for k in ("model", "loss", "meta", "adapt")}}
+    return aot.cached(traced, name=name, parts=parts, donate_argnums=0, **({"compiler_options": options} if options else {}))

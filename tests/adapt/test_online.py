@@ -118,6 +118,17 @@ def test_adapt_writes_one_pose_per_frame_and_metrics(adapt, world, online, first
     assert np.isfinite(saved["t_err"]) and np.isfinite(saved["r_err"]) and np.isfinite(saved["ate_rmse"])
 
 
+def test_only_the_exact_meta_step_compiles_with_its_cpu_options(steps):
+    """`runtime.step_compiler_options`: on CPU the exact meta step's program gets XLA options of
+    its own (part of its cache key, too); the other steps keep XLA's defaults. The exact step's
+    results under them are what the tests above check."""
+    exact, fo, naive = steps("meta", False), steps("meta", True), steps("naive")
+    assert exact.jit_kwargs["compiler_options"] == {"xla_cpu_use_fusion_emitters": False}
+    assert exact.parts["compiler_options"] == exact.jit_kwargs["compiler_options"]
+    assert "compiler_options" not in fo.jit_kwargs and "compiler_options" not in naive.jit_kwargs
+    assert fo.parts["compiler_options"] == {} == naive.parts["compiler_options"]
+
+
 def test_adaptation_changes_the_estimate(adapt):
     frozen, naive, meta = adapt("none")[1], adapt("naive")[1], adapt("meta", True)[1]
     assert not np.allclose(frozen, naive, atol=1e-7) and not np.allclose(frozen, meta, atol=1e-7)
