@@ -11,7 +11,7 @@ One JSON line with the machine, versions and shapes:
 - `data_wait_ms` (median) and `idle_fraction`: the share of the wall time the step waited for
   its batch (`data_wait_s` of the log). 0 means the prefetcher always had a batch ready.
 
-    python benchmarks/pretrain_throughput.py --config mini --steps 60
+    python benchmarks/pretrain_throughput.py --steps 60      # the shipped model's config
     python benchmarks/pretrain_throughput.py --config configs/mini_batch8.py --steps 60 --out benchmarks/results.jsonl
 """
 
@@ -34,10 +34,13 @@ from jaxvo.config import train_stride  # noqa: E402
 from jaxvo.train.logging import METRICS_FILE  # noqa: E402
 from jaxvo.train.pretrain import pretrain  # noqa: E402
 
+SHIPPED = Path(__file__).resolve().parents[1] / "configs" / "mini_batch8_wide_jitter.py"
+
 
 def parse(argv=None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--config", default="mini", help="preset or config file (default: mini, the shipped model's)")
+    p.add_argument("--config", default=str(SHIPPED), help="preset or config file (default: the shipped model's, "
+                                                         "configs/mini_batch8_wide_jitter.py)")
     p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
     p.add_argument("--steps", type=int, default=60, help="steps to run (default 60)")
     p.add_argument("--warmup", type=int, default=10, help="first steps left out (default 10)")
