@@ -67,6 +67,7 @@ def _dims(shape: str) -> list[int]:
 
 
 def _window(rest: str, key: str, rank: int) -> list[int]:
+    """A convolution's `window={... key=AxB ...}` entry as ints (`[1] * rank` where absent)."""
     m = re.search(rf"\b{key}=([\dx]+)", rest)
     return [int(v) for v in m.group(1).split("x")] if m else [1] * rank
 
@@ -164,6 +165,7 @@ def hlo_classes(text: str) -> dict[str, dict]:
 
 
 def dots_in_line(line: str, shapes: dict) -> float:
+    """One HLO dot line -> FLOPs: 2 x output elements x the contracted size of its lhs."""
     m = _INSTR.match(line)
     args = re.findall(r"%([\w.\-]+)", m.group("args"))
     lhs = shapes.get(args[0], [])
