@@ -74,6 +74,15 @@ def _signature(args: tuple) -> str:
     return f"{tree}|{shapes}"
 
 
+def _call_key(args: tuple) -> tuple:
+    """What `_signature` says, as a hashable tuple built without `jax.typeof` or formatting: the
+    per-call lookup of a held executable (about 0.1 ms for an online step's 200 leaves, where
+    `_signature` takes 1 ms)."""
+    leaves, tree = jax.tree.flatten(args)
+    return tree, tuple((x.shape, x.dtype, x.weak_type) if isinstance(x, jax.Array) else str(jax.typeof(x))
+                       for x in leaves)
+
+
 def key(name: str, parts: Any, args: tuple) -> str:
     """The file key of `name`'s program for `args` (hex sha256)."""
     blob = json.dumps({"format": FORMAT, "name": name, "parts": parts, "args": _signature(args),
@@ -126,7 +135,7 @@ class Cached:
 
     def __init__(self, fn, *, name: str, parts: Any, **jit_kwargs):
         self.fn, self.name, self.parts, self.jit_kwargs = fn, name, parts, jit_kwargs
-        self._executables: dict[str, Any] = {}
+        self._executables: dict[tuple, Any] = {}  # by `_call_key`
         self.loads = self.compiles = 0
         functools.update_wrapper(self, fn)
 
@@ -141,7 +150,7 @@ class Cached:
         return jax.jit(program, **self.jit_kwargs), digest
 
     def __call__(self, *args):
-        sig = _signature(args)
+        sig = _call_key(args)
         exe = self._executables.get(sig)
         if exe is None:
             exe = self._executables[sig] = self._get(args)
