@@ -113,12 +113,15 @@ def hlo_classes(text: str) -> dict[str, dict]:
             m = _INSTR.match(line)
             shapes[m.group("name")] = _dims(m.group("shape"))
 
+    def operand_dims(m) -> list[list[int]]:
+        return [shapes.get(a, []) for a in re.findall(r"%([\w.\-]+)", m.group("args"))]
+
     def convs_in(comp: str, seen=()) -> list[tuple[str, float]]:
         found = []
         for line in comps.get(comp, []):
             m = _INSTR.match(line)
             if m.group("op") == "convolution":
-                found.append(conv_info(line, [shapes.get(a, []) for a in re.findall(r"%([\w.\-]+)", m.group("args"))]))
+                found.append(conv_info(line, operand_dims(m)))
             for sub in re.findall(r"calls=%([\w.\-]+)", line):
                 if sub not in seen:
                     found += convs_in(sub, seen + (comp,))
@@ -128,7 +131,7 @@ def hlo_classes(text: str) -> dict[str, dict]:
         return sum(dots_in_line(line, shapes) for line in comps.get(comp, []) if _INSTR.match(line).group("op") == "dot")
 
     info = {}
-    for comp, lines in comps.items():
+    for lines in comps.values():
         for line in lines:
             m = _INSTR.match(line)
             name, op = m.group("name"), m.group("op")
@@ -138,7 +141,7 @@ def hlo_classes(text: str) -> dict[str, dict]:
             if op in CONTROL:
                 cls = "control"
             elif op == "convolution":
-                cls, flops = conv_info(line, [shapes.get(a, []) for a in re.findall(r"%([\w.\-]+)", m.group("args"))])
+                cls, flops = conv_info(line, operand_dims(m))
             elif op == "fusion":
                 called = re.findall(r"calls=%([\w.\-]+)", line)
                 convs = [c for sub in called for c in convs_in(sub)]
@@ -160,7 +163,7 @@ def hlo_classes(text: str) -> dict[str, dict]:
             elif op in ("reduce", "reduce-window"):
                 cls = "reduce"
             info[name] = {"cls": cls or "elementwise", "flops": flops, "op": op, "shape": m.group("shape").split(" ")[0],
-                          "meta": meta, "computation": comp}
+                          "meta": meta}
     return info
 
 
