@@ -12,6 +12,8 @@ learning.
         # the source's own look on its unseen sequence 09 (not the issue's test; vo_quality_town_sunny.*)
     python experiments/vo_quality.py --config configs/mini_batch8_wide_jitter.py --seeds 0 --seq 10 --no-indoor
         # the same targets' sequence 10, held out from every choice made on 09 (vo_quality_seq10.*)
+    python experiments/vo_quality.py --config configs/mini_batch8_wide_jitter_online.py --seeds 0 --seq 12 \
+        --ckpt jaxvo/pretrained/mini_batch8_wide_jitter_online-town_sunny.npz   # the shipped model, as shipped
 """
 
 import common
@@ -30,6 +32,8 @@ def _options(p) -> None:
     p.add_argument("--presets", default=",".join(DRIVING),
                    help=f"driving presets (default {','.join(DRIVING)}; others write vo_quality_<presets>.*)")
     p.add_argument("--no-indoor", action="store_true", help="leave out the TUM-layout indoor sequence")
+    p.add_argument("--ckpt", default=None, help="adapt this model (a run directory or an exported .npz, with its own "
+                                                "config) instead of pretraining the config's; implies --no-pretrain")
     p.add_argument("--no-pretrain", action="store_true",
                    help="adapt from the checkpoints on disk as they are (a run still training: its latest step)")
 
@@ -37,7 +41,8 @@ def _options(p) -> None:
 def main() -> None:
     s = common.setup(__doc__, seeds="0", add_arguments=_options)
     o = s.options
-    rows = [Row(label, s.ckpt("meta"), mode, columns=(("online", mode),))
+    ckpt = (lambda seed: o.ckpt) if o.ckpt else s.ckpt("meta")
+    rows = [Row(label, ckpt, mode, columns=(("online", mode),))
             for label, mode in (("learned, frozen", "none"), ("learned, naive online", "naive"),
                                 ("learned, meta online", "meta"))]
     h, w = s.size
@@ -52,10 +57,12 @@ def main() -> None:
     name = ("vo_quality" if driving == list(DRIVING) else "vo_quality_" + "_".join(driving)) + (
         "" if o.seq == "09" else f"_seq{o.seq}")
     common.run(s, name, f"Issue 12: learned VO vs classical, town_sunny 00-08 -> {', '.join(t.name for t in targets)}",
-               rows, targets, ["meta"], pretrain=not o.no_pretrain,
+               rows, targets, [] if o.ckpt else ["meta"], pretrain=not (o.no_pretrain or o.ckpt),
                notes="Segment lengths per sequence are in the protocol line (a quarter and a half of each "
                      "path, as the driving sequences are shorter than the devkit's 100 m - 800 m). The classical "
-                     "rows process each sequence at the size their label names.")
+                     "rows process each sequence at the size their label names."
+                     + (f" The learned rows adapt `{o.ckpt}` with its own config (no pretraining here)." if o.ckpt
+                        else ""))
 
 
 if __name__ == "__main__":

@@ -147,6 +147,35 @@ def save(path, pre: Pretrained, record: dict) -> Path:
     return write_atomic(path, buf.getvalue())
 
 
+def rebase(src, cfg: Config, dest) -> Path:
+    """Writes the model file `src` again as `dest`, under a config that differs only in run-time settings.
+
+    The weights, source statistics and step are kept. `cfg` may differ from the file's config in
+    its name and in `adapt.*`, and in `meta.inner_lr` when the model was pretrained on the loss
+    alone (`train.objective="naive"` never reads alpha). Anything else would describe a
+    pretraining the weights did not have.
+
+    Raises:
+        ValueError: naming `src` and the fields that differ but may not.
+    """
+    import dataclasses
+
+    from jaxvo import records
+    from jaxvo.config import AdaptConfig, to_dict
+
+    pre, rec = load_file(src)
+    run_time = ["name"] + [f"adapt.{f.name}" for f in dataclasses.fields(AdaptConfig)]
+    if pre.cfg.train.objective == "naive":
+        run_time.append("meta.inner_lr")
+    new_rec = {k: v for k, v in rec.items() if k not in ("step", "format_version")}  # save writes its own
+    new_rec["config"] = to_dict(cfg)
+    diff = records.differences(rec, new_rec, ignore=run_time)
+    if diff:
+        raise ValueError(f"{src}: the new config changes what pretraining read ({'; '.join(diff)}); "
+                         f"only {', '.join(run_time)} may differ")
+    return save(dest, pre._replace(cfg=cfg), new_rec)
+
+
 def load_file(path) -> tuple[Pretrained, dict]:
     """Reads a file written by `save` -> `(Pretrained, record)`.
 

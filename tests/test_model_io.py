@@ -32,6 +32,26 @@ def test_round_trip(pre, tmp_path):
     assert jax.tree.structure(back.params) == jax.tree.structure(model.params)
 
 
+def test_rebase_keeps_the_weights_and_changes_only_run_time_settings(pre, tmp_path):
+    import dataclasses
+
+    model, rec = pre
+    src = model_io.save(tmp_path / "m.npz", model, rec)
+    assert model.cfg.train.objective == "naive"  # so alpha is a run-time setting too
+    cfg = dataclasses.replace(model.cfg, name="faster", adapt=dataclasses.replace(model.cfg.adapt, lr=0.5, stride=1),
+                              meta=dataclasses.replace(model.cfg.meta, inner_lr=0.5))
+    back, back_rec = model_io.load_file(model_io.rebase(src, cfg, tmp_path / "r.npz"))
+    assert back.cfg == cfg and back.step == 7 and back_rec["data"] == rec["data"]
+    for a, b in zip(jax.tree.leaves((model.params, model.source_stats)), jax.tree.leaves((back.params, back.source_stats))):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    wrong = dataclasses.replace(cfg, loss=dataclasses.replace(cfg.loss, lambda_r=0.5),
+                                train=dataclasses.replace(cfg.train, objective="meta"))
+    with pytest.raises(ValueError, match=r"m.npz: the new config changes what pretraining read \(loss.lambda_r: 0.001 "
+                                         r"\(run\) != 0.5 \(requested\); train.objective: 'naive' \(run\) != 'meta'"):
+        model_io.rebase(src, wrong, tmp_path / "w.npz")
+    assert not (tmp_path / "w.npz").exists()
+
+
 def test_bad_files_name_the_problem(pre, tmp_path):
     model, rec = pre
     with pytest.raises(FileNotFoundError, match="no such model file"):
@@ -118,4 +138,4 @@ def test_format_version_newer_is_refused_and_files_without_one_still_load(pre, t
 def test_shipped_model_is_the_current_format_and_loads(pre):
     rec = json.loads(_arrays(SHIPPED)[model_io.RECORD].tobytes().decode())
     assert rec["format_version"] == model_io.FORMAT_VERSION
-    assert pre[0].cfg.name == "mini_batch8_wide_jitter" and pre[0].cfg.loss.lambda_r == 1e-3  # loaded by the fixture
+    assert pre[0].cfg.name == "mini_batch8_wide_jitter_online" and pre[0].cfg.loss.lambda_r == 1e-3  # loaded by the fixture

@@ -32,17 +32,20 @@ def micro_model(path: Path) -> Path:
     return model_io.save(path, model_io.Pretrained(MICRO, graphdef, params, stats, 0), records.record(MICRO))
 
 
-def test_shipped_model_is_the_wide_jitter_recipe():
-    """The shipped file is `configs/mini_batch8_wide_jitter.py` trained to its end (jaxvo/pretrained/README.md)."""
+def test_shipped_model_is_the_wide_jitter_recipe_with_its_run_time_rate():
+    """The shipped file is `configs/mini_batch8_wide_jitter_online.py`, trained to its end
+    (jaxvo/pretrained/README.md): the wide-PoseNet, jitter recipe with lr = alpha = 0.1 at run time."""
     from jaxvo.config import load_config
 
     pre = model_io.load(shipped_model())
-    assert pre.cfg.name == "mini_batch8_wide_jitter" and pre.step == pre.cfg.train.steps == 2000
-    recipe = load_config(str(Path(__file__).parents[2] / "configs" / "mini_batch8_wide_jitter.py"))
+    assert pre.cfg.name == "mini_batch8_wide_jitter_online" and pre.step == pre.cfg.train.steps == 2000
+    recipe = load_config(str(Path(__file__).parents[2] / "configs" / "mini_batch8_wide_jitter_online.py"))
     assert pre.cfg.model == recipe.model and pre.cfg.loss == recipe.loss and pre.cfg.meta == recipe.meta
+    assert pre.cfg.adapt == recipe.adapt
     assert dataclasses.replace(pre.cfg.train, seed=0) == dataclasses.replace(recipe.train, seed=0)
     assert (pre.cfg.model.height, pre.cfg.model.width, pre.cfg.model.window_len) == (32, 96, 3)
     assert pre.cfg.train.aug_jitter == 0.4 and pre.cfg.model.pose_channels == (16, 32, 64)
+    assert pre.cfg.adapt.lr == pre.cfg.meta.inner_lr == 0.1 and pre.cfg.adapt.optimizer == "sgd"
 
 
 def test_demo_runs_the_three_modes(tmp_path, monkeypatch, capsys):

@@ -1,0 +1,58 @@
+"""How hard online adaptation should push: the run-time step size and window stride of a model.
+
+Issue 12 asks for meta online adaptation at 0.7x frozen t_err or less; the shipped model reaches
+0.41-0.80x on the held-out sequences 10. This keeps one pretrained model (default: the shipped
+one) and changes only how it adapts at run time: the SGD step `adapt.lr` with the inner rate
+alpha equal to it (`meta.inner_lr`, as in the paper), and the stride between consecutive windows
+(`adapt.stride`: 0 is N - 1, disjoint windows, the paper's reading; 1 slides by one frame, so a
+frame is adapted on N - 1 times). Nothing is pretrained.
+
+    python experiments/online_rate.py --config configs/mini_batch8_wide_jitter.py            # choose on 09
+    python experiments/online_rate.py --config configs/mini_batch8_wide_jitter.py --seq 10   # check on 10
+"""
+
+import common
+
+from jaxvo.run.compare import Row, Target
+from jaxvo.run.demo import shipped_model
+
+DRIVING = ("town_fog", "town_dusk", "town_photo")
+RATES = ("1e-3", "3e-3", "1e-2")
+STRIDES = ("0", "1")
+
+
+def _options(p) -> None:
+    p.add_argument("--ckpt", default=None, help="the model: a run directory or an exported .npz (default: the shipped "
+                                                "model, jaxvo/pretrained/)")
+    p.add_argument("--frames", type=int, default=600, help="frames per driving sequence (default 600)")
+    p.add_argument("--seq", default="09", help="driving sequence id of each target preset (default 09)")
+    p.add_argument("--rates", default=",".join(RATES), help=f"run-time rates lr = alpha (default {','.join(RATES)})")
+    p.add_argument("--strides", default=",".join(STRIDES), help="window strides (default 0,1; 0 is N - 1)")
+    p.add_argument("--indoor", action="store_true", help="also the TUM-layout indoor sequence room_fr2desk 00 (300 frames)")
+    p.add_argument("--naive", action="store_true", help="also naive online learning (Eq. 2) at each rate and stride")
+
+
+def main() -> None:
+    s = common.setup(__doc__, seeds="0", add_arguments=_options)
+    o = s.options
+    ckpt = o.ckpt or str(shipped_model())
+    name = o.ckpt or f"jaxvo/pretrained/{shipped_model().name}"
+    rows = [Row("frozen", lambda seed: ckpt, "none", columns=(("online", "none"), ("lr = alpha", "-"), ("stride", "-")))]
+    for mode in ("naive", "meta") if o.naive else ("meta",):
+        for stride in o.strides.split(","):
+            for rate in o.rates.split(","):
+                rows.append(Row(f"{mode} online, lr = alpha = {rate}, stride {stride}", lambda seed: ckpt, mode,
+                                overrides=(f"adapt.lr={rate}", f"meta.inner_lr={rate}", f"adapt.stride={stride}"),
+                                columns=(("online", mode), ("lr = alpha", rate), ("stride", stride))))
+    targets = [Target(p, o.seq, o.frames, s.size) for p in DRIVING]
+    if o.indoor:  # rendered at 4:3 and resized by the loader, as in experiments/vo_quality.py
+        h = s.size[0]
+        targets.append(Target("room_fr2desk", "00", 300, (max(h, 96), max(h, 96) * 4 // 3)))
+    common.run(s, f"online_rate_seq{o.seq}", f"Run-time rate and stride of meta online adaptation, "
+               f"{', '.join(t.name for t in targets)}", rows, targets, [], pretrain=False,
+               notes=f"One pretrained model, `{name}`; only its run-time adaptation changes. Stride 0 is N - 1 "
+                     "(disjoint windows).")
+
+
+if __name__ == "__main__":
+    main()
