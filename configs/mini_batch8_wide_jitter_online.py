@@ -12,8 +12,13 @@ Chosen on the target sequences 09 (`experiments/online_rate.py`, one model, rate
 - at 3e-1 t_err is lower still on fog and dusk, but fog's depth abs rel rises from 0.35 to 0.52;
 - at 1 the depth is lost (abs rel 0.9-1.0).
 
-Run:
-    python experiments/online_rate.py --config configs/mini_batch8_wide_jitter.py --seq 10 --rates 1e-1 --naive --indoor
+Checked on the held-out 10s and 12s (jaxvo/pretrained/README.md, "The run-time step"): meta
+online is below the same-size classical baseline in both errors on 7 of the 9 sequences (not
+dusk 12, nor dusk 10 in r_err), and at most 0.7x frozen t_err on 7 of 9 (not fog 10, fog 12).
+
+Run (the shipped file, as shipped, on the 12s):
+    python experiments/vo_quality.py --config configs/mini_batch8_wide_jitter_online.py --seeds 0 --seq 12 \
+        --ckpt jaxvo/pretrained/mini_batch8_wide_jitter_online-town_sunny.npz
 """
 
 from pathlib import Path

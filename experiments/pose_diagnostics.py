@@ -3,7 +3,7 @@ poses with the ground truth on a sequence, split by motion size, and whether the
 loss's gradient at the prediction points toward the truth (issue 12's diagnosis).
 
     python experiments/pose_diagnostics.py --ckpt experiments/runs/cpu_vo/meta-s0 --preset town_sunny --seq 00 --frames 500
-    python experiments/pose_diagnostics.py --ckpt jaxvo/pretrained/mini_batch8_wide_jitter-town_sunny.npz --preset town_sunny --seq 00 --frames 200
+    python experiments/pose_diagnostics.py --ckpt jaxvo/pretrained/mini_batch8_wide_jitter_online-town_sunny.npz --preset town_sunny --seq 00 --frames 200
 
 For each window start t (every `--every` frames) the frozen network predicts `T_{t <- t+1}`;
 rotations are compared as the Euler angles `(rx, ry, rz)` of jaxvo's convention

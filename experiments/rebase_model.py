@@ -8,6 +8,8 @@ describe a pretraining the weights did not have, and is refused with the differi
 
     python experiments/rebase_model.py jaxvo/pretrained/mini_batch8_wide_jitter-town_sunny.npz \\
         configs/mini_batch8_wide_jitter_online.py jaxvo/pretrained/mini_batch8_wide_jitter_online-town_sunny.npz
+
+made the shipped file from the one shipped before it (`git show 82171d0:jaxvo/pretrained/...`).
 """
 
 import argparse
