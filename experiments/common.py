@@ -26,6 +26,18 @@ enable_compilation_cache()  # reruns and scripts sharing a network skip recompil
 
 HERE = Path(__file__).resolve().parent
 
+# Issue 12's targets: three driving looks unseen in pretraining (the source is town_sunny), and
+# one TUM-layout indoor sequence, 10 s at 30 Hz.
+DRIVING = ("town_fog", "town_dusk", "town_photo")
+INDOOR, INDOOR_FRAMES = "room_fr2desk", 300
+
+
+def indoor_target(size: tuple[int, int]) -> compare.Target:
+    """`INDOOR` 00 for a model of `size` (H, W): rendered at 4:3 and resized by the loader, as
+    real TUM frames would be."""
+    h = max(size[0], 96)
+    return compare.Target(INDOOR, "00", INDOOR_FRAMES, (h, h * 4 // 3))
+
 
 @dataclasses.dataclass(frozen=True)
 class Setup:

@@ -16,7 +16,6 @@ import common
 from jaxvo.run.compare import Row, Target
 from jaxvo.run.demo import shipped_model
 
-DRIVING = ("town_fog", "town_dusk", "town_photo")
 RATES = ("1e-3", "3e-3", "1e-2")
 STRIDES = ("0", "1")
 
@@ -35,8 +34,9 @@ def _options(p) -> None:
 def main() -> None:
     s = common.setup(__doc__, seeds="0", add_arguments=_options)
     o = s.options
-    ckpt = o.ckpt or str(shipped_model())
-    name = o.ckpt or f"jaxvo/pretrained/{shipped_model().name}"
+    shipped = shipped_model()
+    ckpt = o.ckpt or str(shipped)
+    name = o.ckpt or f"jaxvo/pretrained/{shipped.name}"
     rows = [Row("frozen", lambda seed: ckpt, "none", columns=(("online", "none"), ("lr = alpha", "-"), ("stride", "-")))]
     for mode in ("naive", "meta") if o.naive else ("meta",):
         for stride in o.strides.split(","):
@@ -44,10 +44,9 @@ def main() -> None:
                 rows.append(Row(f"{mode} online, lr = alpha = {rate}, stride {stride}", lambda seed: ckpt, mode,
                                 overrides=(f"adapt.lr={rate}", f"meta.inner_lr={rate}", f"adapt.stride={stride}"),
                                 columns=(("online", mode), ("lr = alpha", rate), ("stride", stride))))
-    targets = [Target(p, o.seq, o.frames, s.size) for p in DRIVING]
-    if o.indoor:  # rendered at 4:3 and resized by the loader, as in experiments/vo_quality.py
-        h = s.size[0]
-        targets.append(Target("room_fr2desk", "00", 300, (max(h, 96), max(h, 96) * 4 // 3)))
+    targets = [Target(p, o.seq, o.frames, s.size) for p in common.DRIVING]
+    if o.indoor:
+        targets.append(common.indoor_target(s.size))
     common.run(s, f"online_rate_seq{o.seq}", f"Run-time rate and stride of meta online adaptation, "
                f"{', '.join(t.name for t in targets)}", rows, targets, [], pretrain=False,
                notes=f"One pretrained model, `{name}`; only its run-time adaptation changes. Stride 0 is N - 1 "

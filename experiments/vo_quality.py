@@ -21,8 +21,7 @@ import common
 from jaxvo.data.synth import presets
 from jaxvo.run.compare import Row, Target
 
-DRIVING = ("town_fog", "town_dusk", "town_photo")
-INDOOR, INDOOR_FRAMES = "room_fr2desk", 300  # 10 s at 30 Hz
+DRIVING = common.DRIVING
 
 
 def _options(p) -> None:
@@ -45,15 +44,13 @@ def main() -> None:
     rows = [Row(label, ckpt, mode, columns=(("online", mode),))
             for label, mode in (("learned, frozen", "none"), ("learned, naive online", "naive"),
                                 ("learned, meta online", "meta"))]
-    h, w = s.size
     driving = o.presets.split(",")
     for name in driving:
         presets.get(name)  # an unknown preset is an error naming the presets
     targets = [Target(p, o.seq, o.frames, s.size) for p in driving]
     rows += s.classical_rows(targets, presets.get(driving[0]).size)
     if not o.no_indoor:
-        # Rendered at 4:3 and resized to the model's size by the loader, as real TUM frames would be.
-        targets.append(Target(INDOOR, "00", INDOOR_FRAMES, (max(h, 96), max(h, 96) * 4 // 3)))
+        targets.append(common.indoor_target(s.size))
     name = ("vo_quality" if driving == list(DRIVING) else "vo_quality_" + "_".join(driving)) + (
         "" if o.seq == "09" else f"_seq{o.seq}")
     common.run(s, name, f"Issue 12: learned VO vs classical, town_sunny 00-08 -> {', '.join(t.name for t in targets)}",

@@ -22,6 +22,7 @@ file and the problem.
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
 import zipfile
@@ -34,8 +35,9 @@ import jax.numpy as jnp
 import numpy as np
 
 import jaxvo
+from jaxvo import records
 from jaxvo.atomic import write_atomic
-from jaxvo.config import Config, from_dict
+from jaxvo.config import AdaptConfig, Config, from_dict, to_dict
 from jaxvo.nets import model
 
 RECORD = "__record__"
@@ -158,11 +160,6 @@ def rebase(src, cfg: Config, dest) -> Path:
     Raises:
         ValueError: naming `src` and the fields that differ but may not.
     """
-    import dataclasses
-
-    from jaxvo import records
-    from jaxvo.config import AdaptConfig, to_dict
-
     pre, rec = load_file(src)
     run_time = ["name"] + [f"adapt.{f.name}" for f in dataclasses.fields(AdaptConfig)]
     if pre.cfg.train.objective == "naive":
