@@ -29,6 +29,9 @@ def _options(p) -> None:
     p.add_argument("--strides", default=",".join(STRIDES), help="window strides (default 0,1; 0 is N - 1)")
     p.add_argument("--indoor", action="store_true", help="also the TUM-layout indoor sequence room_fr2desk 00 (300 frames)")
     p.add_argument("--naive", action="store_true", help="also naive online learning (Eq. 2) at each rate and stride")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE",
+                   help="a further run-time override of every online row, e.g. adapt.anchor=0.3 (repeatable; "
+                        "comma-separated values give one row each)")
 
 
 def main() -> None:
@@ -38,16 +41,25 @@ def main() -> None:
     ckpt = o.ckpt or str(shipped)
     name = o.ckpt or f"jaxvo/pretrained/{shipped.name}"
     rows = [Row("frozen", lambda seed: ckpt, "none", columns=(("online", "none"), ("lr = alpha", "-"), ("stride", "-")))]
+    extras = [()]  # the product of the --set values: one tuple of overrides per row
+    for item in o.set:
+        key, _, values = item.partition("=")
+        extras = [e + (f"{key}={v}",) for e in extras for v in values.split(",")]
     for mode in ("naive", "meta") if o.naive else ("meta",):
         for stride in o.strides.split(","):
             for rate in o.rates.split(","):
-                rows.append(Row(f"{mode} online, lr = alpha = {rate}, stride {stride}", lambda seed: ckpt, mode,
-                                overrides=(f"adapt.lr={rate}", f"meta.inner_lr={rate}", f"adapt.stride={stride}"),
-                                columns=(("online", mode), ("lr = alpha", rate), ("stride", stride))))
+                for extra in extras:
+                    label = f"{mode} online, lr = alpha = {rate}, stride {stride}" + "".join(f", {e}" for e in extra)
+                    rows.append(Row(label, lambda seed: ckpt, mode,
+                                    overrides=(f"adapt.lr={rate}", f"meta.inner_lr={rate}", f"adapt.stride={stride}",
+                                               *extra),
+                                    columns=(("online", mode), ("lr = alpha", rate), ("stride", stride),
+                                             *((("set", " ".join(extra)),) if o.set else ()))))
     targets = [Target(p, o.seq, o.frames, s.size) for p in common.DRIVING]
     if o.indoor:
         targets.append(common.indoor_target(s.size))
-    common.run(s, f"online_rate_seq{o.seq}", f"Run-time rate and stride of meta online adaptation, "
+    tag = "".join(f"_{item.partition('=')[0].rpartition('.')[2]}" for item in o.set)  # e.g. _anchor
+    common.run(s, f"online_rate_seq{o.seq}{tag}", f"Run-time rate and stride of meta online adaptation, "
                f"{', '.join(t.name for t in targets)}", rows, targets, [], pretrain=False,
                notes=f"One pretrained model, `{name}`; only its run-time adaptation changes. Stride 0 is N - 1 "
                      "(disjoint windows).")

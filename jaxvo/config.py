@@ -146,6 +146,10 @@ class AdaptConfig:
     optimizer: str = "sgd"
     lr: float = 1e-4  # step size of the run-time update (paper: 1e-4, equal to alpha)
     weight_decay: float = 0.0  # coupled L2 decay of the run-time update (paper: not stated)
+    # Pull of the run-time update toward the pretrained theta_0: adds `anchor (theta - theta_0)`
+    # to the gradient (L2-SP, Li et al. 2018), which bounds how far a stream can drift from the
+    # pretrained weights. 0 is off (paper: none).
+    anchor: float = 0.0
     stride: int = 0  # frames between consecutive windows; 0 means N - 1 (disjoint pairs), 1 sliding
 
 
@@ -367,6 +371,7 @@ def validate(cfg: Config) -> Config:
     need(da.target_frames >= m.window_len, "data.target_frames", da.target_frames, f"at least the window of {m.window_len} frames")
     need(a.lr >= 0, "adapt.lr", a.lr, "a rate >= 0")
     need(a.weight_decay >= 0, "adapt.weight_decay", a.weight_decay, "a decay >= 0")
+    need(a.anchor >= 0, "adapt.anchor", a.anchor, "a strength >= 0")
     need(0 <= a.stride <= m.window_len - 1, "adapt.stride", a.stride,
          f"0 (N - 1, disjoint pairs) or 1..window-1={m.window_len - 1}, so that every pair gets a pose")
     return cfg

@@ -13,6 +13,7 @@ from jaxvo import config
 BAD = [
     ("adapt.lr=-1", "adapt.lr=-1.0: expected a rate >= 0"),
     ("adapt.weight_decay=-0.1", "adapt.weight_decay=-0.1: expected a decay >= 0"),
+    ("adapt.anchor=-1", "adapt.anchor=-1.0: expected a strength >= 0"),
     ("adapt.stride=3", "adapt.stride=3: expected 0 (N - 1, disjoint pairs) or 1..window-1=2"),
     ("adapt.stride=-1", "adapt.stride=-1"),
     ("adapt.optimizer=rmsprop", "adapt.optimizer='rmsprop': expected one of 'sgd', 'adam'"),

@@ -30,8 +30,9 @@ frame (current theta, carried state; no update).
 
 Updates (`cfg.adapt.optimizer`): `sgd`, the plain step `theta - lr g` of Eq. 2 and of Eq. 3's
 outer update (the paper's reading, lr = alpha = 1e-4), or `adam` at `lr` with the pretraining
-betas (0.9, 0.99); either with an optional coupled L2 decay `adapt.weight_decay`. The optimizer
-state lives in `OnlineState`. Each step also reports the size of its update `|theta_{t+1} -
+betas (0.9, 0.99); either with an optional coupled L2 decay `adapt.weight_decay` and an
+optional pull toward the pretrained theta_0, `adapt.anchor` (L2-SP; theta_0 is kept in the
+optimizer state). The optimizer state lives in `OnlineState`. Each step also reports the size of its update `|theta_{t+1} -
 theta_t|` and, for `meta`, of the inner step `|theta' - theta_t|`, so a run shows whether the
 inner step of Eq. 3 does anything; and (`meta.align=window`) how far the aligned statistics drift
 from plain LayerNorm's along the sequence (`alignment_drift`, `align_drift` in the metrics). A non-finite loss or gradient keeps
@@ -83,11 +84,38 @@ def feature_beta(cfg: Config) -> float:
     return cfg.meta.beta if cfg.meta.feature_align else 1.0
 
 
+class AnchorState(NamedTuple):
+    """The pretrained parameters theta_0 that `anchored` pulls toward."""
+
+    anchor: Any
+
+
+def anchored(strength: float) -> optax.GradientTransformation:
+    """Adds `strength (theta - theta_0)` to the gradient, theta_0 being the parameters at `init`.
+
+    The gradient of `strength / 2 |theta - theta_0|^2` (L2-SP, Li et al. 2018): where
+    `add_decayed_weights` pulls toward zero, this pulls toward the pretrained weights, so that a
+    long stream's updates cannot drift arbitrarily far from them.
+    """
+
+    def init(params):
+        return AnchorState(jax.tree.map(jnp.asarray, params))
+
+    def update(updates, state, params=None):
+        if params is None:
+            raise ValueError("anchored: the update needs the parameters")
+        return jax.tree.map(lambda g, p, p0: g + strength * (p - p0), updates, params, state.anchor), state
+
+    return optax.GradientTransformation(init, update)
+
+
 def online_optimizer(cfg: Config) -> optax.GradientTransformation:
     """The run-time update: `sgd` (Eq. 2 / Eq. 3, `theta - lr g`) or `adam` at `cfg.adapt.lr`.
 
     `adam` uses the pretraining betas (paper: 0.9, 0.99). A positive `adapt.weight_decay` adds
-    coupled L2 decay (to the gradient, before the optimizer), as PyTorch's `weight_decay`.
+    coupled L2 decay (to the gradient, before the optimizer), as PyTorch's `weight_decay`; a
+    positive `adapt.anchor` adds the pull `anchor (theta - theta_0)` toward the pretrained
+    weights (`anchored`), also before the optimizer.
     """
     a = cfg.adapt
     if a.optimizer not in OPTIMIZERS:
@@ -96,7 +124,9 @@ def online_optimizer(cfg: Config) -> optax.GradientTransformation:
         rule = optax.sgd(a.lr)
     else:
         rule = optax.adam(a.lr, b1=cfg.train.adam_b1, b2=cfg.train.adam_b2)
-    return optax.chain(optax.add_decayed_weights(a.weight_decay), rule) if a.weight_decay > 0 else rule
+    chain = ([optax.add_decayed_weights(a.weight_decay)] if a.weight_decay > 0 else []) + (
+        [anchored(a.anchor)] if a.anchor > 0 else [])
+    return optax.chain(*chain, rule) if chain else rule
 
 
 def check_mode(cfg: Config, online: str) -> None:

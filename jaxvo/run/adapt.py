@@ -189,6 +189,7 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
         "config": cfg.name, "size": list(size), "window_len": n, "stride": stride, "lr": cfg.adapt.lr,
         "optimizer": cfg.adapt.optimizer if RULES[online].learns else None, "beta": feature_beta(cfg),
         "align": cfg.meta.align, "lstm_state": cfg.meta.lstm_state, "weight_decay": cfg.adapt.weight_decay,
+        "anchor": cfg.adapt.anchor,
         "inner_lr": cfg.meta.inner_lr if RULES[online].two_windows else None, "resumed_at": host.resumed_at,
         "peak_rss_mb": peak_rss_mb(), "device": jax.devices()[0].platform, **(info or {}),
     }
