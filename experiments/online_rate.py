@@ -29,6 +29,7 @@ def _options(p) -> None:
     p.add_argument("--strides", default=",".join(STRIDES), help="window strides (default 0,1; 0 is N - 1)")
     p.add_argument("--indoor", action="store_true", help="also the TUM-layout indoor sequence room_fr2desk 00 (300 frames)")
     p.add_argument("--naive", action="store_true", help="also naive online learning (Eq. 2) at each rate and stride")
+    p.add_argument("--tag", default="", help="a suffix of the output name (default: the fields of --set, e.g. _anchor)")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE",
                    help="a further run-time override of every online row, e.g. adapt.anchor=0.3 (repeatable; "
                         "comma-separated values give one row each)")
@@ -58,7 +59,7 @@ def main() -> None:
     targets = [Target(p, o.seq, o.frames, s.size) for p in common.DRIVING]
     if o.indoor:
         targets.append(common.indoor_target(s.size))
-    tag = "".join(f"_{item.partition('=')[0].rpartition('.')[2]}" for item in o.set)  # e.g. _anchor
+    tag = f"_{o.tag}" if o.tag else "".join(f"_{item.partition('=')[0].rpartition('.')[2]}" for item in o.set)
     common.run(s, f"online_rate_seq{o.seq}{tag}", f"Run-time rate and stride of meta online adaptation, "
                f"{', '.join(t.name for t in targets)}", rows, targets, [], pretrain=False,
                notes=f"One pretrained model, `{name}`; only its run-time adaptation changes. Stride 0 is N - 1 "
