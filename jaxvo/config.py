@@ -150,6 +150,11 @@ class AdaptConfig:
     # to the gradient (L2-SP, Li et al. 2018), which bounds how far a stream can drift from the
     # pretrained weights. 0 is off (paper: none).
     anchor: float = 0.0
+    # Weight of an epipolar term added to the run-time loss only (jaxvo/losses/epipolar.py: the
+    # Sampson distance of KLT + RANSAC correspondences under the predicted pose; SfMLearner++,
+    # Zhao et al. 2020): online adaptation minimises the pretraining loss plus `lambda_e` times
+    # it (with a model pretrained with `loss.lambda_e`, the two weights add). 0 is off (paper).
+    lambda_e: float = 0.0
     stride: int = 0  # frames between consecutive windows; 0 means N - 1 (disjoint pairs), 1 sliding
 
 
@@ -372,6 +377,7 @@ def validate(cfg: Config) -> Config:
     need(a.lr >= 0, "adapt.lr", a.lr, "a rate >= 0")
     need(a.weight_decay >= 0, "adapt.weight_decay", a.weight_decay, "a decay >= 0")
     need(a.anchor >= 0, "adapt.anchor", a.anchor, "a strength >= 0")
+    need(a.lambda_e >= 0, "adapt.lambda_e", a.lambda_e, "a weight >= 0")
     need(0 <= a.stride <= m.window_len - 1, "adapt.stride", a.stride,
          f"0 (N - 1, disjoint pairs) or 1..window-1={m.window_len - 1}, so that every pair gets a pose")
     return cfg
@@ -409,6 +415,20 @@ def tiny() -> Config:
         ),
         train=TrainConfig(batch_size=2, steps=40, checkpoint_every=20),
         data=DataConfig(source_seqs=("00", "01"), source_frames=40, target_frames=100),
+    )
+
+
+def micro() -> Config:
+    """The `tiny` config with the smallest network that still has every part (ConvLSTM, aligned
+    LayerNorm, MaskNet) at 16x32 and one loss scale: the tests' network, compiled in seconds.
+    Not a preset of `--config`: nothing is trained with it."""
+    t = tiny()
+    return dataclasses.replace(
+        t, name="micro",
+        model=dataclasses.replace(
+            t.model, height=16, width=32, window_len=3, depth_channels=(2, 4), depth_kernels=(3, 3),
+            pose_channels=(2, 4), pose_kernels=(3, 3), pose_hidden=4, mask_channels=(2, 4), mask_kernels=(3, 3),
+            num_scales=1),
     )
 
 

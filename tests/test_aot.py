@@ -19,14 +19,8 @@ from jaxvo import aot, config
 from jaxvo.meta.online import init_online_state, make_step
 from jaxvo.nets import model
 
-# The micro network of tests/adapt/test_online.py (every part, one scale, 16x32).
-CFG = dataclasses.replace(
-    config.tiny(), name="tiny-micro",
-    model=dataclasses.replace(
-        config.tiny().model, height=16, width=32, window_len=3, depth_channels=(2, 4), depth_kernels=(3, 3),
-        pose_channels=(2, 4), pose_kernels=(3, 3), pose_hidden=4, mask_channels=(2, 4), mask_kernels=(3, 3),
-        num_scales=1),
-)
+# The micro network (`config.micro()`: every part, one scale, 16x32), as in tests/adapt.
+CFG = dataclasses.replace(config.micro(), name="tiny-micro")
 
 
 @pytest.fixture

@@ -47,6 +47,7 @@ sequence (prefetch, pose files, checkpoints, metrics) is `jaxvo.run.adapt.adapt_
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import itertools
 from typing import Any, Callable, NamedTuple
@@ -77,6 +78,17 @@ class OnlineState(NamedTuple):
     prev: dict  # meta: the previous window D_i (`images` (1, N, H, W, 3), `K` (1, 3, 3)); {} otherwise
     step: jax.Array  # int32, windows processed
     skips: jax.Array  # int32, updates skipped for a non-finite loss or gradient
+
+
+def run_time_config(cfg: Config) -> Config:
+    """The config online adaptation runs: the pretraining loss plus the run-time epipolar term.
+
+    `loss.lambda_e` becomes `loss.lambda_e + adapt.lambda_e`; everything else is `cfg`. The
+    online state, the step and the host's matcher (`jaxvo.run.adapt`) all read this one.
+    """
+    if cfg.adapt.lambda_e <= 0:
+        return cfg
+    return dataclasses.replace(cfg, loss=dataclasses.replace(cfg.loss, lambda_e=cfg.loss.lambda_e + cfg.adapt.lambda_e))
 
 
 def feature_beta(cfg: Config) -> float:
@@ -151,6 +163,7 @@ def init_online_state(params, source_stats: dict, cfg: Config, *, online: str) -
         the OnlineState.
     """
     check_mode(cfg, online)
+    cfg = run_time_config(cfg)
     rule = RULES[online]
     opt_state = online_optimizer(cfg).init(_flat(params)) if rule.learns else ()
     m = cfg.model
@@ -324,6 +337,7 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
         tracing.
     """
     check_mode(cfg, online)
+    cfg = run_time_config(cfg)
     rule = RULES[online]
     task = Task.bind(graphdef, cfg, beta=feature_beta(cfg), carry_index=adapt_stride(cfg) - 1)
     body = functools.partial(rule.step, task=task, opt=online_optimizer(cfg) if rule.learns else None,

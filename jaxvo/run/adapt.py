@@ -21,7 +21,7 @@ import jax
 import numpy as np
 
 from jaxvo.config import Config, adapt_stride
-from jaxvo.meta.online import RULES, check_mode, feature_beta, init_online_state, make_step
+from jaxvo.meta.online import RULES, check_mode, feature_beta, init_online_state, make_step, run_time_config
 from jaxvo.runtime import peak_rss_mb
 
 
@@ -189,7 +189,7 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
         "config": cfg.name, "size": list(size), "window_len": n, "stride": stride, "lr": cfg.adapt.lr,
         "optimizer": cfg.adapt.optimizer if RULES[online].learns else None, "beta": feature_beta(cfg),
         "align": cfg.meta.align, "lstm_state": cfg.meta.lstm_state, "weight_decay": cfg.adapt.weight_decay,
-        "anchor": cfg.adapt.anchor,
+        "anchor": cfg.adapt.anchor, "lambda_e": run_time_config(cfg).loss.lambda_e,
         "inner_lr": cfg.meta.inner_lr if RULES[online].two_windows else None, "resumed_at": host.resumed_at,
         "peak_rss_mb": peak_rss_mb(), "device": jax.devices()[0].platform, **(info or {}),
     }
@@ -229,7 +229,9 @@ def _cut_pose_files(out_dir: Path, count: int) -> np.ndarray:
 
 def _matcher(cfg: Config):
     """`window -> window` adding its pairs' `matches` / `match_weight` when the loss has an
-    epipolar term (`loss.lambda_e > 0`, jaxvo/classical/correspondences.py); else the identity."""
+    epipolar term (`loss.lambda_e > 0` in `run_time_config`, jaxvo/classical/correspondences.py);
+    else the identity."""
+    cfg = run_time_config(cfg)
     if cfg.loss.lambda_e <= 0:
         return lambda win: win
     from jaxvo.classical.correspondences import window_matches

@@ -21,17 +21,11 @@ from jaxvo import config
 from jaxvo.data import open_sequence, window_starts
 from jaxvo.data.synth import ensure_dataset
 from jaxvo.eval import read_kitti, read_tum
-from jaxvo.meta.online import init_online_state, make_step
+from jaxvo.meta.online import init_online_state, make_step, run_time_config
 from jaxvo.run.adapt import adapt_sequence
 from jaxvo.nets import model
 
-CFG = dataclasses.replace(
-    config.tiny(), name="tiny-micro",
-    model=dataclasses.replace(
-        config.tiny().model, height=16, width=32, window_len=3, depth_channels=(2, 4), depth_kernels=(3, 3),
-        pose_channels=(2, 4), pose_kernels=(3, 3), pose_hidden=4, mask_channels=(2, 4), mask_kernels=(3, 3),
-        num_scales=1),
-)
+CFG = dataclasses.replace(config.micro(), name="tiny-micro")
 FRAMES = 12
 N = CFG.model.window_len
 S = config.adapt_stride(CFG)  # the default: N - 1, disjoint pairs
@@ -376,3 +370,23 @@ def test_epipolar_term_runs_online_with_matches_of_each_window(world, tmp_path):
                        out_dir=tmp_path, progress=False)
     assert m["frames"] == FRAMES and np.isfinite(m["loss_mean"]) and m["nonfinite_skips"] == 0
     assert len(read_kitti(tmp_path / "poses_kitti.txt")) == FRAMES
+
+
+def test_run_time_epipolar_term_is_the_loss_term_at_run_time_only(world, tmp_path):
+    """`adapt.lambda_e` adds the epipolar term to the run-time loss of a model pretrained without
+    it: the same run, pose for pose, as `loss.lambda_e` of that weight; and it adds to a pretrained
+    `loss.lambda_e`."""
+    assert run_time_config(config.override(CFG, ["loss.lambda_e=0.5", "adapt.lambda_e=1.0"])).loss.lambda_e == 1.5
+    assert run_time_config(CFG) is CFG
+    runs = {}
+    for name, sets in (("plain", []), ("loss", ["loss.lambda_e=1.0"]), ("adapt", ["adapt.lambda_e=1.0"])):
+        cfg = config.override(CFG, sets + ["loss.epipolar_matches=8"])
+        out = tmp_path / name
+        m = adapt_sequence(world.seq, cfg, world.graphdef, world.params, world.stats, online="naive", out_dir=out,
+                           progress=False)
+        runs[name] = (m, read_kitti(out / "poses_kitti.txt"))
+    (m_loss, p_loss), (m_adapt, p_adapt) = runs["loss"], runs["adapt"]
+    assert m_adapt["lambda_e"] == m_loss["lambda_e"] == 1.0
+    np.testing.assert_allclose(p_adapt, p_loss, atol=1e-6)
+    np.testing.assert_allclose(m_adapt["loss_mean"], m_loss["loss_mean"], rtol=1e-6)
+    assert runs["plain"][0]["lambda_e"] == 0.0 and runs["plain"][0]["loss_mean"] < m_loss["loss_mean"]

@@ -23,13 +23,7 @@ from jaxvo.meta.online import feature_beta, init_online_state, make_step
 from jaxvo.meta.task import Task, initial_state, task_loss
 from jaxvo.nets import model
 
-CFG = dataclasses.replace(
-    config.tiny(), name="tiny-micro-order",
-    model=dataclasses.replace(
-        config.tiny().model, height=16, width=32, window_len=3, depth_channels=(2, 4), depth_kernels=(3, 3),
-        pose_channels=(2, 4), pose_kernels=(3, 3), pose_hidden=4, mask_channels=(2, 4), mask_kernels=(3, 3),
-        num_scales=1),
-)
+CFG = dataclasses.replace(config.micro(), name="tiny-micro-order")
 # Large rates, so that a wrong order of events moves the poses far beyond float noise.
 FAST = config.override(CFG, ["adapt.lr=0.05", "meta.inner_lr=0.05", "adapt.stride=1"])
 FRAMES, N, WINDOWS = 10, CFG.model.window_len, 4

@@ -27,13 +27,7 @@ from jaxvo.nets import model
 # A micro network: the smallest that still has every part (ConvLSTM, aligned LN, mask), at one
 # loss scale. The multi-scale loss is a sum over scales, checked in tests/losses; a second scale
 # here would double every compile of this module (107 -> 57 s for the exact step).
-MICRO = dataclasses.replace(
-    config.tiny(),
-    model=dataclasses.replace(
-        config.tiny().model, height=16, width=32, window_len=3, depth_channels=(2, 4), depth_kernels=(3, 3),
-        pose_channels=(2, 4), pose_kernels=(3, 3), pose_hidden=4, mask_channels=(2, 4), mask_kernels=(3, 3),
-        num_scales=1),
-)
+MICRO = dataclasses.replace(config.micro(), name="tiny")
 ALPHA = 0.5  # large enough that the second-order term is visible at these gradient sizes
 
 
