@@ -57,3 +57,26 @@ def test_write_tables_records_provenance(tmp_path):
     assert doc["command"] and len(doc["runs"]) == 6
     text = mpath.read_text()
     assert "## A table" in text and "alignment: scale" in text and "Command: `" in text and "note" in text
+
+
+def test_a_finished_run_with_other_settings_is_refused_not_read_back(tmp_path, monkeypatch):
+    """A table reads finished runs back from disk; one whose model file has since changed its
+    run-time settings would put stale numbers in the table, so it is refused, naming the field."""
+    import jax
+
+    from jaxvo import config, model_io, records
+    from jaxvo.nets import model
+
+    monkeypatch.setenv("JAXVO_CACHE", str(tmp_path / "cache"))
+    cfg = config.micro()
+    graphdef, params, stats = model.init(jax.random.PRNGKey(0), cfg.model)
+    ckpt = model_io.save(tmp_path / "m.npz", model_io.Pretrained(cfg, graphdef, params, stats, 0), records.record(cfg))
+    rows = [compare.Row("frozen", lambda seed: ckpt, "none")]
+    target = compare.Target("town_fog", "09", 6, (cfg.model.height, cfg.model.width))
+    logs = []
+    first = compare.run_rows(rows, [target], [0], tmp_path / "runs", progress=False, log=logs.append)
+    again = compare.run_rows(rows, [target], [0], tmp_path / "runs", progress=False, log=logs.append)
+    assert again == first and sum("frozen, seed 0" in line for line in logs) == 1  # read back, not rerun
+    model_io.rebase(ckpt, config.override(cfg, ["adapt.lr=0.5"]), tmp_path / "m2.npz").replace(ckpt)
+    with pytest.raises(ValueError, match=r"metrics.json: a finished run with other settings \(lr: 0.0001 on disk, 0.5 now\)"):
+        compare.run_rows(rows, [target], [0], tmp_path / "runs", progress=False, log=logs.append)

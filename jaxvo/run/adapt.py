@@ -186,12 +186,7 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
         "fps": len(poses) / max(wall_s - compile_s, 1e-9), "compile_s": compile_s, "wall_s": wall_s,
         "step_ms": 1e3 * float(steady), "nonfinite_skips": int(state.skips), "nonfinite_poses": host.bad_poses,
         "loss_mean": float(np.mean(finite_losses)) if finite_losses else float("nan"),
-        "config": cfg.name, "size": list(size), "window_len": n, "stride": stride, "lr": cfg.adapt.lr,
-        "optimizer": cfg.adapt.optimizer if RULES[online].learns else None, "beta": feature_beta(cfg),
-        "align": cfg.meta.align, "lstm_state": cfg.meta.lstm_state, "weight_decay": cfg.adapt.weight_decay,
-        "anchor": cfg.adapt.anchor, "lambda_e": run_time_config(cfg).loss.lambda_e,
-        "inner_lr": cfg.meta.inner_lr if RULES[online].two_windows else None, "resumed_at": host.resumed_at,
-        "peak_rss_mb": peak_rss_mb(), "device": jax.devices()[0].platform, **(info or {}),
+        **run_settings(cfg, online), "resumed_at": host.resumed_at, "peak_rss_mb": peak_rss_mb(), "device": jax.devices()[0].platform, **(info or {}),
     }
     if RULES[online].learns:
         metrics.update(_update_sizes(host.update_norms, host.inner_norms, online))
@@ -225,6 +220,18 @@ def _cut_pose_files(out_dir: Path, count: int) -> np.ndarray:
                              f"{out_dir / 'state'}; run without --resume to start over")
         write_atomic(path, "".join(header + data[:count]))
     return read_kitti(kitti)
+
+
+def run_settings(cfg: Config, online: str) -> dict:
+    """The settings of a run that decide its poses, as `metrics.json` records them: the config's
+    name, size, window, stride, the update rule and its rates, alignment, and the run-time loss's
+    epipolar weight."""
+    rule = RULES[online]
+    return {"config": cfg.name, "size": [cfg.model.height, cfg.model.width], "window_len": cfg.model.window_len,
+            "stride": adapt_stride(cfg), "lr": cfg.adapt.lr, "optimizer": cfg.adapt.optimizer if rule.learns else None,
+            "beta": feature_beta(cfg), "align_unit": cfg.meta.align, "lstm_state": cfg.meta.lstm_state,
+            "weight_decay": cfg.adapt.weight_decay, "anchor": cfg.adapt.anchor,
+            "lambda_e": run_time_config(cfg).loss.lambda_e, "inner_lr": cfg.meta.inner_lr if rule.two_windows else None}
 
 
 def _matcher(cfg: Config):

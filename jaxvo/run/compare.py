@@ -129,18 +129,28 @@ def run_rows(rows: Sequence[Row], targets: Sequence[Target], seeds: Sequence[int
             for target in targets:
                 run_dir = out_dir / _slug(row.label) / f"s{seed}" / f"{target.preset}_{target.seq}"
                 done = run_dir / "metrics.json"
+                if row.online != CLASSICAL and pre is None and (done.is_file() or run_missing):
+                    try:
+                        pre = model_io.load(row.ckpt(seed))
+                    except FileNotFoundError:
+                        if not done.is_file():
+                            raise
+                        pre = False  # read back a run whose model is gone: nothing to check it against
+                    else:
+                        cfg = override(pre.cfg, list(row.overrides))
+                        first_order = cfg.meta.first_order if row.first_order is None else row.first_order
                 if done.is_file():
                     m = json.loads(done.read_text())
+                    if row.online != CLASSICAL and pre:
+                        _check_settings(done, m, cfg, row.online)
                 elif not run_missing:
                     continue
                 elif row.online == CLASSICAL:
                     log(f"[{len(records) + 1}/{total}] {row.label}, {target.name}")
                     m = _run_classical(row, target, seqs, run_dir, progress)
                 else:
-                    if pre is None:
-                        pre = model_io.load(row.ckpt(seed))
-                        cfg = override(pre.cfg, list(row.overrides))
-                        first_order = cfg.meta.first_order if row.first_order is None else row.first_order
+                    if pre is False:
+                        model_io.load(row.ckpt(seed))  # gone: raises, naming the file
                     log(f"[{len(records) + 1}/{total}] {row.label}, seed {seed}, {target.name}")
                     step = steps.get(pre.graphdef, cfg, row.online, first_order)
                     m = _run_learned(row, seed, seqs[target], cfg, pre, first_order, run_dir, step, progress)
@@ -154,6 +164,17 @@ def run_rows(rows: Sequence[Row], targets: Sequence[Target], seeds: Sequence[int
                 records.append(rec)
                 log("      " + _brief(rec))
     return records
+
+
+def _check_settings(done: Path, m: dict, cfg, online: str) -> None:
+    """Refuses a finished run on disk whose recorded settings differ from what its row would run
+    now (a model file or a config changed since): its numbers would be read into the table."""
+    from jaxvo.run.adapt import run_settings
+
+    stale = [f"{k}: {m[k]!r} on disk, {v!r} now" for k, v in run_settings(cfg, online).items() if k in m and m[k] != v]
+    if stale:
+        raise ValueError(f"{done}: a finished run with other settings ({'; '.join(stale)}); delete "
+                         f"{done.parent} to run it again, or write this table under another name")
 
 
 def _run_learned(row: Row, seed: int, seq, cfg, pre, first_order: bool, run_dir: Path, step, progress: bool) -> dict:

@@ -34,7 +34,8 @@ def micro_model(path: Path) -> Path:
 
 def test_shipped_model_is_the_wide_jitter_recipe_with_its_run_time_rate():
     """The shipped file is `configs/mini_batch8_wide_jitter_online.py`, trained to its end
-    (jaxvo/pretrained/README.md): the wide-PoseNet, jitter recipe with lr = alpha = 0.1 at run time."""
+    (jaxvo/pretrained/README.md): the wide-PoseNet, jitter recipe adapting at lr = alpha = 0.1 on
+    sliding windows (stride 1)."""
     from jaxvo.config import load_config
 
     pre = model_io.load(shipped_model())
@@ -46,6 +47,7 @@ def test_shipped_model_is_the_wide_jitter_recipe_with_its_run_time_rate():
     assert (pre.cfg.model.height, pre.cfg.model.width, pre.cfg.model.window_len) == (32, 96, 3)
     assert pre.cfg.train.aug_jitter == 0.4 and pre.cfg.model.pose_channels == (16, 32, 64)
     assert pre.cfg.adapt.lr == pre.cfg.meta.inner_lr == 0.1 and pre.cfg.adapt.optimizer == "sgd"
+    assert pre.cfg.adapt.stride == 1 and pre.cfg.adapt.anchor == pre.cfg.adapt.lambda_e == 0.0
 
 
 def test_demo_runs_the_three_modes(tmp_path, monkeypatch, capsys):
