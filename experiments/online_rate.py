@@ -1,11 +1,13 @@
 """How hard online adaptation should push: the run-time step size and window stride of a model.
 
-Issue 12 asks for meta online adaptation at 0.7x frozen t_err or less; the shipped model reaches
-0.41-0.80x on the held-out sequences 10. This keeps one pretrained model (default: the shipped
-one) and changes only how it adapts at run time: the SGD step `adapt.lr` with the inner rate
+Issue 12 asks for meta online adaptation at 0.7x frozen t_err or less, and below the classical
+baseline. This keeps one pretrained model (default: the shipped one) and changes only how it
+adapts at run time: the SGD step `adapt.lr` with the inner rate
 alpha equal to it (`meta.inner_lr`, as in the paper), and the stride between consecutive windows
 (`adapt.stride`: 0 is N - 1, disjoint windows, the paper's reading; 1 slides by one frame, so a
-frame is adapted on N - 1 times). Nothing is pretrained.
+frame is adapted on N - 1 times), and any further run-time setting given with `--set`
+(`adapt.anchor`, `adapt.optimizer`, `adapt.lambda_e`, ...). Nothing is pretrained. The
+shipped file's own settings came from this script (jaxvo/pretrained/README.md).
 
     python experiments/online_rate.py --config configs/mini_batch8_wide_jitter.py            # choose on 09
     python experiments/online_rate.py --config configs/mini_batch8_wide_jitter.py --seq 10   # check on 10
