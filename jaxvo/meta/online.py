@@ -136,9 +136,12 @@ def online_optimizer(cfg: Config) -> optax.GradientTransformation:
         rule = optax.sgd(a.lr)
     else:
         rule = optax.adam(a.lr, b1=cfg.train.adam_b1, b2=cfg.train.adam_b2)
-    chain = ([optax.add_decayed_weights(a.weight_decay)] if a.weight_decay > 0 else []) + (
-        [anchored(a.anchor)] if a.anchor > 0 else [])
-    return optax.chain(*chain, rule) if chain else rule
+    before = []  # terms added to the gradient before the rule
+    if a.weight_decay > 0:
+        before.append(optax.add_decayed_weights(a.weight_decay))
+    if a.anchor > 0:
+        before.append(anchored(a.anchor))
+    return optax.chain(*before, rule) if before else rule
 
 
 def check_mode(cfg: Config, online: str) -> None:

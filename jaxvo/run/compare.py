@@ -112,9 +112,6 @@ def run_rows(rows: Sequence[Row], targets: Sequence[Target], seeds: Sequence[int
         records `{label, seed, target, kind, online, first_order, fps, step_ms, compile_s, <headline
         metrics>, align, protocol, dir}`.
     """
-    from jaxvo import model_io
-    from jaxvo.config import override
-
     out_dir = Path(out_dir)
     steps = _Steps()
     seqs = {t: t.open(progress=progress) for t in targets}
@@ -125,32 +122,24 @@ def run_rows(rows: Sequence[Row], targets: Sequence[Target], seeds: Sequence[int
         for row in rows:
             if row.online == CLASSICAL and seed != seeds[0]:
                 continue  # deterministic: one run per target
-            pre = None
+            learned = None  # the row's (model, config, first_order) for this seed, loaded on first need
             for target in targets:
                 run_dir = out_dir / _slug(row.label) / f"s{seed}" / f"{target.preset}_{target.seq}"
                 done = run_dir / "metrics.json"
-                if row.online != CLASSICAL and pre is None and (done.is_file() or run_missing):
-                    try:
-                        pre = model_io.load(row.ckpt(seed))
-                    except FileNotFoundError:
-                        if not done.is_file():
-                            raise
-                        pre = False  # read back a run whose model is gone: nothing to check it against
-                    else:
-                        cfg = override(pre.cfg, list(row.overrides))
-                        first_order = cfg.meta.first_order if row.first_order is None else row.first_order
                 if done.is_file():
                     m = json.loads(done.read_text())
-                    if row.online != CLASSICAL and pre:
-                        _check_settings(done, m, cfg, row.online)
+                    if row.online != CLASSICAL:
+                        learned = learned or _learned(row, seed, missing_ok=True)
+                        if learned:  # a run whose model is gone has nothing to be checked against
+                            _check_settings(done, m, learned[1], row.online)
                 elif not run_missing:
                     continue
                 elif row.online == CLASSICAL:
                     log(f"[{len(records) + 1}/{total}] {row.label}, {target.name}")
                     m = _run_classical(row, target, seqs, run_dir, progress)
                 else:
-                    if pre is False:
-                        model_io.load(row.ckpt(seed))  # gone: raises, naming the file
+                    learned = learned or _learned(row, seed)
+                    pre, cfg, first_order = learned
                     log(f"[{len(records) + 1}/{total}] {row.label}, seed {seed}, {target.name}")
                     step = steps.get(pre.graphdef, cfg, row.online, first_order)
                     m = _run_learned(row, seed, seqs[target], cfg, pre, first_order, run_dir, step, progress)
@@ -164,6 +153,22 @@ def run_rows(rows: Sequence[Row], targets: Sequence[Target], seeds: Sequence[int
                 records.append(rec)
                 log("      " + _brief(rec))
     return records
+
+
+def _learned(row: Row, seed: int, *, missing_ok: bool = False):
+    """A learned row's `(Pretrained, run config, first_order)` for `seed`; None when
+    `missing_ok` and its model file is gone (else the loader's error, naming the file)."""
+    from jaxvo import model_io
+    from jaxvo.config import override
+
+    try:
+        pre = model_io.load(row.ckpt(seed))
+    except FileNotFoundError:
+        if missing_ok:
+            return None
+        raise
+    cfg = override(pre.cfg, list(row.overrides))
+    return pre, cfg, cfg.meta.first_order if row.first_order is None else row.first_order
 
 
 def _check_settings(done: Path, m: dict, cfg, online: str) -> None:
