@@ -11,7 +11,7 @@ import ast
 import dataclasses
 from typing import Any
 
-from jaxvo.modes import OBJECTIVES, ONLINE_MODES, OPTIMIZERS, REMAT
+from jaxvo.modes import GATES, OBJECTIVES, ONLINE_MODES, OPTIMIZERS, REMAT
 
 
 @dataclasses.dataclass(frozen=True)
@@ -156,6 +156,11 @@ class AdaptConfig:
     # it (with a model pretrained with `loss.lambda_e`, the two weights add). 0 is off (paper).
     lambda_e: float = 0.0
     stride: int = 0  # frames between consecutive windows; 0 means N - 1 (disjoint pairs), 1 sliding
+    # The meta rule only: check each step that the inner step generalised, i.e. that
+    # L(theta', D_{i+1}) < L(theta, D_{i+1}) (one more forward, at theta on D_{i+1}). "update"
+    # skips the outer update where it did not; "pose" also takes that window's poses from the
+    # forward at theta. "off" (paper): no check.
+    gate: str = "off"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -303,6 +308,7 @@ _CHOICES = {
     ("train", "weight_decay_mode"): ("coupled", "decoupled"),
     ("adapt", "online"): ONLINE_MODES,
     ("adapt", "optimizer"): OPTIMIZERS,
+    ("adapt", "gate"): GATES,
 }
 
 

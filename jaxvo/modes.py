@@ -12,6 +12,9 @@ ONLINE_MODES = ("none", "naive", "meta")  # frozen; Eq. 2; Eq. 3
 # (`jaxvo.config.RENAMED_VALUES`).
 OBJECTIVES = ("meta", "naive")
 OPTIMIZERS = ("sgd", "adam")  # adapt.optimizer: Eq. 2 / Eq. 3's plain step, or Adam at adapt.lr
+# adapt.gate: the meta rule's check that the inner step generalised (jaxvo.meta.online): off;
+# skip the update; skip it and take the poses from theta's forward as well.
+GATES = ("off", "update", "pose")
 REMAT = ("none", "encoders")  # model.remat: what the backward recomputes (jaxvo/nets/remat.py)
 
 

@@ -18,6 +18,7 @@ BAD = [
     ("adapt.stride=-1", "adapt.stride=-1"),
     ("adapt.optimizer=rmsprop", "adapt.optimizer='rmsprop': expected one of 'sgd', 'adam'"),
     ("adapt.online=fast", "adapt.online='fast': expected one of"),
+    ("adapt.gate=loss", "adapt.gate='loss': expected one of 'off', 'update', 'pose'"),
     ("meta.inner_lr=-1e-4", "meta.inner_lr=-0.0001: expected a rate >= 0"),
     ("meta.beta=1.5", "meta.beta=1.5: expected a rate in [0, 1]"),
     ("meta.beta=-0.1", "meta.beta=-0.1"),

@@ -239,13 +239,13 @@ def alignment_drift(aux: dict) -> jax.Array:
     return jnp.mean(jnp.stack(terms)) if terms else jnp.float32(0.0)
 
 
-def _outputs(pose: jax.Array, loss: jax.Array, aux: dict, update=0.0, inner=0.0) -> dict:
+def _outputs(pose: jax.Array, loss: jax.Array, aux: dict, update=0.0, inner=0.0, shut=False) -> dict:
     """What leaves the device each step: relative poses `(N - 1, 4, 4)`, the loss, the sizes of
-    the update `|theta_{t+1} - theta_t|` and of the inner step `|theta' - theta_t|` (meta), and
-    the alignment drift of the forward the poses came from."""
+    the update `|theta_{t+1} - theta_t|` and of the inner step `|theta' - theta_t|` (meta), the
+    alignment drift of the forward the poses came from, and whether `adapt.gate` shut (meta)."""
     return {"T_prev_cur": pose_vec_to_matrix(pose[0]), "loss": loss, "depth": aux["depth"][0, ..., 0],
             "update_norm": jnp.asarray(update, jnp.float32), "inner_norm": jnp.asarray(inner, jnp.float32),
-            "align_drift": alignment_drift(aux)}
+            "align_drift": alignment_drift(aux), "gate_shut": jnp.asarray(shut, jnp.bool_)}
 
 
 def _check_window(window: dict, m: ModelConfig) -> None:
@@ -272,24 +272,41 @@ def _naive_step(state: OnlineState, window: dict, *, task: Task, opt, **_) -> tu
     return new, _outputs(aux["pose"], loss, aux, size)
 
 
-def _meta_step(state: OnlineState, window: dict, *, task: Task, opt, alpha, first_order) -> tuple[OnlineState, dict]:
-    """`meta` (Eq. 3): D_i = previous window, D_{i+1} = W_t; poses from the outer forward at theta'."""
+def _meta_step(state: OnlineState, window: dict, *, task: Task, opt, alpha, first_order,
+               gate: str = "off") -> tuple[OnlineState, dict]:
+    """`meta` (Eq. 3): D_i = previous window, D_{i+1} = W_t; poses from the outer forward at theta'.
+
+    `gate` (`adapt.gate`): "update" applies the update only where the inner step lowered the
+    loss of D_{i+1} (`L(theta', D_{i+1}) < L(theta, D_{i+1})`); "pose" also reads that window's
+    poses from the forward at theta where it did not.
+    """
     _check_window(window, task.model)
     first = state.step == 0
     d_i = _select(first, window, state.prev)
     # scan: the first-order step compiles its loss-and-gradient once (a faster cold start).
     (loss, aux), grads = meta_value_and_grad(state.params, state.stream, d_i, window, task, alpha=alpha,
                                              first_order=first_order, scan=True)
-    pose = jnp.where(first, aux["inner"]["pose"], aux["outer"]["pose"])
-    drift = jnp.where(first, alignment_drift(aux["inner"]), alignment_drift(aux["outer"]))
-    loss = jnp.where(first, aux["inner_loss"], loss)
-    params, opt_state, skips, size = _update(opt, state, loss, grads, ~first)
     mid = aux["inner"]["state"]  # S_{i+1}: the state before D_{i+1} = W_t
+    # Where the poses come from: the outer forward at theta', except on the first window (the
+    # inner forward on W_0 at theta_0, a plain forward) and, with gate "pose", where it shuts.
+    at_theta, read, read_loss, shut = first, aux["inner"], aux["inner_loss"], jnp.bool_(False)
+    if gate != "off":
+        # Did the inner step on D_i generalise to D_{i+1}? The outer loss at theta, same state.
+        base_loss, base = task_loss(state.params, mid, window, task)
+        shut = ~first & ~(loss < base_loss)
+        if gate == "pose":
+            at_theta = first | shut
+            read = _select(first, aux["inner"], base)
+            read_loss = jnp.where(first, aux["inner_loss"], base_loss)
+    pose = jnp.where(at_theta, read["pose"], aux["outer"]["pose"])
+    drift = jnp.where(at_theta, alignment_drift(read), alignment_drift(aux["outer"]))
+    loss = jnp.where(at_theta, read_loss, loss)
+    params, opt_state, skips, size = _update(opt, state, loss, grads, ~first & ~shut)
     stream = _select(first | ~_all_finite(mid), state.stream, mid)
     new = OnlineState(params, opt_state, stream, window, state.step + 1, skips)
     inner = jnp.where(first, 0.0, _distance(aux["adapted"], state.params))
-    out = _outputs(pose, loss, aux["outer"], size, inner)
-    depth = jnp.where(first, aux["inner"]["depth"][0, ..., 0], out["depth"])
+    out = _outputs(pose, loss, aux["outer"], size, inner, shut)
+    depth = jnp.where(at_theta, read["depth"][0, ..., 0], out["depth"])
     return new, {**out, "align_drift": drift, "depth": depth}
 
 
@@ -344,7 +361,8 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
     rule = RULES[online]
     task = Task.bind(graphdef, cfg, beta=feature_beta(cfg), carry_index=adapt_stride(cfg) - 1)
     body = functools.partial(rule.step, task=task, opt=online_optimizer(cfg) if rule.learns else None,
-                             alpha=cfg.meta.inner_lr, first_order=bool(first_order) and rule.two_windows)
+                             alpha=cfg.meta.inner_lr, first_order=bool(first_order) and rule.two_windows,
+                             **({"gate": cfg.adapt.gate} if rule.two_windows else {}))
     functools.update_wrapper(body, body.func)
     # chex counts traces per (definition stack, source, name), fixed when it wraps: a unique name
     # then makes the count per step object, so several steps (modes, configs) may live in one

@@ -155,6 +155,7 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
                 host.update_norms.append(float(out["update_norm"]))
                 host.inner_norms.append(float(out["inner_norm"]))
                 host.drifts.append(float(out["align_drift"]))
+                host.gate_shut += int(out["gate_shut"])
                 emit(rel, out, win["indices"], n - 1 if k == 0 else stride, writer, first=k == 0)
                 host.windows, host.poses, host.last_rel = k + 1, len(poses), last_rel.tolist()
                 ckpts.maybe_save(state, dataclasses.replace(host, wall_s=host.wall_s + time.perf_counter() - t_start))
@@ -190,6 +191,8 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
     }
     if RULES[online].learns:
         metrics.update(_update_sizes(host.update_norms, host.inner_norms, online))
+    if RULES[online].two_windows and cfg.adapt.gate != "off":
+        metrics["gate_shut"] = host.gate_shut  # windows whose update the gate skipped
     if cfg.meta.align == "window":
         metrics.update(align_drift=host.drifts, align_drift_median=float(np.median(host.drifts)))
     if seq.gt_poses is not None:
@@ -231,7 +234,8 @@ def run_settings(cfg: Config, online: str) -> dict:
             "stride": adapt_stride(cfg), "lr": cfg.adapt.lr, "optimizer": cfg.adapt.optimizer if rule.learns else None,
             "beta": feature_beta(cfg), "align_unit": cfg.meta.align, "lstm_state": cfg.meta.lstm_state,
             "weight_decay": cfg.adapt.weight_decay, "anchor": cfg.adapt.anchor,
-            "lambda_e": run_time_config(cfg).loss.lambda_e, "inner_lr": cfg.meta.inner_lr if rule.two_windows else None}
+            "lambda_e": run_time_config(cfg).loss.lambda_e, "inner_lr": cfg.meta.inner_lr if rule.two_windows else None,
+            "gate": cfg.adapt.gate if rule.two_windows else None}
 
 
 def _matcher(cfg: Config):

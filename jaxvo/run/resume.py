@@ -39,6 +39,7 @@ class HostState:
         last_rel: the last finite relative pose (4x4, row lists), used for a non-finite one.
         bad_poses: non-finite relative poses replaced so far.
         step_s, losses, update_norms, inner_norms, drifts: per-window values so far.
+        gate_shut: windows whose update `adapt.gate` skipped so far (meta).
         wall_s: wall time of the earlier processes of this run.
         resumed_at: window counts at which the run was resumed.
     """
@@ -52,6 +53,7 @@ class HostState:
     update_norms: list = dataclasses.field(default_factory=list)
     inner_norms: list = dataclasses.field(default_factory=list)
     drifts: list = dataclasses.field(default_factory=list)
+    gate_shut: int = 0
     wall_s: float = 0.0
     resumed_at: list = dataclasses.field(default_factory=list)
 

@@ -390,3 +390,41 @@ def test_run_time_epipolar_term_is_the_loss_term_at_run_time_only(world, tmp_pat
     np.testing.assert_allclose(p_adapt, p_loss, atol=1e-6)
     np.testing.assert_allclose(m_adapt["loss_mean"], m_loss["loss_mean"], rtol=1e-6)
     assert runs["plain"][0]["lambda_e"] == 0.0 and runs["plain"][0]["loss_mean"] < m_loss["loss_mean"]
+
+
+def test_gate_skips_the_update_where_the_inner_step_did_not_lower_the_next_loss(world):
+    """`adapt.gate` by hand: with `L(theta', D_{i+1})` the ungated step's loss and `L(theta,
+    D_{i+1})` the loss at theta from the inner forward's state, the gate shuts exactly where the
+    first is not below the second. Shut: theta stays and ("pose") the poses and loss are the
+    forward at theta's; open: the step is the ungated step. A small and a huge inner rate give
+    both outcomes, so each branch is checked."""
+    from jaxvo.geometry import pose_vec_to_matrix
+    from jaxvo.meta.online import RULES, feature_beta, online_optimizer
+    from jaxvo.meta.task import Task, task_loss
+
+    cfg = config.override(CFG, ["adapt.lr=0.1", "adapt.stride=1"])
+    task = Task.bind(world.graphdef, cfg, beta=feature_beta(cfg), carry_index=0)
+    opt = online_optimizer(cfg)
+    step = jax.jit(lambda st, w, alpha, gate: RULES["meta"].step(st, w, task=task, opt=opt, alpha=alpha,
+                                                                 first_order=True, gate=gate), static_argnums=3)
+    loss_fn = jax.jit(lambda p, s, w: task_loss(p, s, w, task))
+    w0, w1 = _window(world.seq, 0), _window(world.seq, 1)
+    state, _ = step(init_online_state(world.params, world.stats, cfg, online="meta"), w0, 0.1, "off")
+    _, inner = loss_fn(state.params, state.stream, state.prev)
+    base_loss, base = loss_fn(state.params, inner["state"], w1)
+    close = lambda a, b: jax.tree.map(lambda x, y: np.testing.assert_allclose(x, y, rtol=1e-5, atol=1e-6), a, b)
+    seen = set()
+    for alpha in (1e-3, 30.0):
+        ungated, out = step(state, w1, alpha, "off")
+        shut = not float(out["loss"]) < float(base_loss)
+        seen.add(shut)
+        for gate in ("update", "pose"):
+            new, got = step(state, w1, alpha, gate)
+            assert bool(got["gate_shut"]) == shut and not bool(out["gate_shut"])
+            close(new.params, state.params if shut else ungated.params)
+            if shut and gate == "pose":
+                close(got["T_prev_cur"], pose_vec_to_matrix(base["pose"][0]))
+                np.testing.assert_allclose(got["loss"], base_loss, rtol=1e-5)
+            else:
+                close((got["T_prev_cur"], got["loss"]), (out["T_prev_cur"], out["loss"]))
+    assert seen == {False, True}
