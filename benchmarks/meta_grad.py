@@ -192,8 +192,10 @@ def setup(args) -> tuple:
         init = f"checkpoint {args.ckpt} step {pre.step}"
     else:
         cfg = config.load_config(args.config)
-    shape = {k: v for k, v in (("height", args.height), ("width", args.width), ("window", args.window)) if v}
-    cfg = dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, **shape))
+    shape = {k: v for k, v in (("height", args.height), ("width", args.width), ("window_len", args.window)) if v}
+    cfg = config.override(dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, **shape)), args.set)
+    if args.ckpt and args.set:  # an override may change the structure (e.g. the scan's unroll), not the params
+        graphdef = model.init(jax.random.PRNGKey(0), cfg.model)[0]
     if not args.ckpt:
         graphdef, params, stats = model.init(jax.random.PRNGKey(args.seed), cfg.model)
         init = f"random init (seed {args.seed})"
@@ -319,6 +321,8 @@ def parse(argv=None) -> argparse.Namespace:
     p.add_argument("--xla-option", action="append", default=[], metavar="KEY=VALUE",
                    help="an XLA compiler option for every measured program, e.g. xla_cpu_use_fusion_emitters=false "
                         "(jax.jit's compiler_options; repeatable)")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE",
+                   help="a config override, e.g. model.lstm_unroll=True (repeatable)")
     p.add_argument("--child", default=None, help=argparse.SUPPRESS)  # --isolate: directory for this step's result
     args = p.parse_args(argv)
     try:
@@ -354,7 +358,8 @@ def run_steps(args, names) -> tuple[list[dict], dict, dict]:
     m = cfg.model
     shared = {"config": cfg.name, "batch": args.batch, "height": m.height, "width": m.width, "window_len": m.window_len,
               "params": model.num_params(params), "init": init, "data": data, "beta": feature_beta(cfg),
-              "inner_lr": cfg.meta.inner_lr, "isolated": bool(args.child), "xla_options": args.xla_options}
+              "inner_lr": cfg.meta.inner_lr, "isolated": bool(args.child), "xla_options": args.xla_options,
+              "overrides": list(args.set)}
     rows, grads = [], {}
     for name in names:
         row, out = measure(name, fns[name], (params, state, d_i, d_next), args.runs, args.xla_options)
@@ -370,7 +375,7 @@ def run_isolated(args, names) -> tuple[list[dict], dict, dict]:
     flags = [f"--{k}={v}" for k, v in (("config", args.config), ("ckpt", args.ckpt), ("height", args.height),
                                         ("width", args.width), ("window", args.window), ("batch", args.batch),
                                         ("runs", args.runs), ("seed", args.seed), ("cache", args.cache)) if v is not None]
-    flags += [f"--xla-option={o}" for o in args.xla_option]
+    flags += [f"--xla-option={o}" for o in args.xla_option] + [f"--set={o}" for o in args.set]
     rows, grads, shared = [], {}, {}
     with tempfile.TemporaryDirectory() as tmp:
         for name in names:

@@ -77,8 +77,8 @@ def main(argv=None) -> dict:
     m = cfg.model
     row = {"bench": "pretrain_throughput", **machine(), "config": cfg.name, "objective": cfg.train.objective,
            "batch": cfg.train.batch_size, "window_frames": window, "height": m.height, "width": m.width,
-           "window_len": m.window_len, "steps": a.steps, "warmup": a.warmup,
-           **summarise(rows, a.warmup, cfg.train.batch_size * window)}
+           "window_len": m.window_len, "lstm_unroll": m.lstm_unroll, "overrides": list(a.set), "steps": a.steps,
+           "warmup": a.warmup, **summarise(rows, a.warmup, cfg.train.batch_size * window)}
     emit(row, a.out)
     return row
 

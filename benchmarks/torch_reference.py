@@ -154,8 +154,8 @@ def _build(args):
     from torch_ref.task import VONet
 
     cfg = config.load_config(args.config)
-    sizes = {k: v for k, v in (("height", args.height), ("width", args.width), ("window", args.window)) if v}
-    cfg = dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, **sizes))
+    sizes = {k: v for k, v in (("height", args.height), ("width", args.width), ("window_len", args.window)) if v}
+    cfg = config.override(dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, **sizes)), args.set)
     # The PyTorch twin mirrors per-frame alignment, a carried ConvLSTM state and channel-mean
     # L1 (the settings it was written against); jaxvo runs the same maths for the comparison.
     cfg = config.override(cfg, ["meta.align=frame", "meta.lstm_state=stream", "loss.l1=mean"])
@@ -283,7 +283,7 @@ def bench(args) -> None:
         "window_len": m.window_len, "machine": cpu_model(), "cpus": os.cpu_count(),
         "torch": torch.__version__, "jax": jax.__version__, "jaxvo": jaxvo.__version__,
         "threads": torch.get_num_threads(), "jax_threads": args.jax_threads or "default",
-        "memory_format": args.memory_format,
+        "memory_format": args.memory_format, "overrides": list(args.set),
     }
     medians, cpu_medians = {}, {}
     for name in args.steps.split(","):
@@ -335,6 +335,8 @@ def main() -> int:
     parser.add_argument("--jax-threads", type=int, choices=(1,),
                         help="1: single-threaded XLA:CPU (XLA_FLAGS, set before JAX is imported)")
     parser.add_argument("--check", action="store_true", help="parity checks instead of timings")
+    parser.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE",
+                        help="a jaxvo config override, e.g. model.lstm_unroll=True (repeatable)")
     args = parser.parse_args()
     if args.jax_threads == 1:
         os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "")

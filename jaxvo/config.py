@@ -41,6 +41,12 @@ class ModelConfig:
     encoder: str = "conv"
     conv_lstm: bool = True  # ConvLSTM at the deepest encoder level (paper: on)
     lstm_kernel: int = 3  # px, ConvLSTM gate convolution size
+    # The ConvLSTM's scan over the window unrolled into straight-line code (`lax.scan(...,
+    # unroll=True)`): the same function and gradients, another program. On XLA:CPU the train and
+    # exact meta steps run 1.2-1.9x faster with it, for 1.4x the exact step's temporaries
+    # (benchmarks/RESULTS.md, "The ConvLSTM's scan unrolled"): on in the CPU presets (`tiny`,
+    # `cpu`, `mini`), off (a while loop) in `paper` until measured on a GPU.
+    lstm_unroll: bool = False
     min_depth: float = 0.1  # m, depth = 1 / (disp_min + (disp_max - disp_min) * sigmoid)
     max_depth: float = 100.0  # m
     pose_scale: float = 0.01  # pose head output multiplier (SfMLearner: 0.01)
@@ -402,7 +408,7 @@ def cpu() -> Config:
             height=64, width=208, window_len=3,
             depth_channels=(8, 16, 32, 64, 128), depth_kernels=(7, 5, 3, 3, 3),
             pose_channels=(8, 16, 32, 64, 128), pose_kernels=(7, 5, 3, 3, 3), pose_hidden=64,
-            mask_channels=(8, 16, 32, 64), mask_kernels=(5, 3, 3, 3), num_scales=4,
+            mask_channels=(8, 16, 32, 64), mask_kernels=(5, 3, 3, 3), num_scales=4, lstm_unroll=True,
         ),
         train=TrainConfig(batch_size=2, steps=2000, checkpoint_every=200, val_every=500),
         data=DataConfig(source_frames=100, target_frames=240),
@@ -417,7 +423,7 @@ def tiny() -> Config:
             height=32, width=96, window_len=3,
             depth_channels=(4, 8, 16), depth_kernels=(3, 3, 3),
             pose_channels=(4, 8, 16), pose_kernels=(3, 3, 3), pose_hidden=16,
-            mask_channels=(4, 8), mask_kernels=(3, 3), num_scales=2,
+            mask_channels=(4, 8), mask_kernels=(3, 3), num_scales=2, lstm_unroll=True,
         ),
         train=TrainConfig(batch_size=2, steps=40, checkpoint_every=20),
         data=DataConfig(source_seqs=("00", "01"), source_frames=40, target_frames=100),

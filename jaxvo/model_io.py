@@ -149,19 +149,25 @@ def save(path, pre: Pretrained, record: dict) -> Path:
     return write_atomic(path, buf.getvalue())
 
 
+# Settings of the program, not of the function: the same values and gradients either way
+# (tests/nets/test_remat.py), so a model may be rebased across them.
+PROGRAM_FIELDS = ("model.remat", "model.lstm_unroll")
+
+
 def rebase(src, cfg: Config, dest) -> Path:
     """Writes the model file `src` again as `dest`, under a config that differs only in run-time settings.
 
     The weights, source statistics and step are kept. `cfg` may differ from the file's config in
-    its name and in `adapt.*`, and in `meta.inner_lr` when the model was pretrained on the loss
-    alone (`train.objective="naive"` never reads alpha). Anything else would describe a
-    pretraining the weights did not have.
+    its name and in `adapt.*`, in `meta.inner_lr` when the model was pretrained on the loss
+    alone (`train.objective="naive"` never reads alpha), and in `PROGRAM_FIELDS`, which change
+    how the network is computed, not what. Anything else would describe a pretraining the
+    weights did not have.
 
     Raises:
         ValueError: naming `src` and the fields that differ but may not.
     """
     pre, rec = load_file(src)
-    run_time = ["name"] + [f"adapt.{f.name}" for f in dataclasses.fields(AdaptConfig)]
+    run_time = ["name", *PROGRAM_FIELDS] + [f"adapt.{f.name}" for f in dataclasses.fields(AdaptConfig)]
     if pre.cfg.train.objective == "naive":
         run_time.append("meta.inner_lr")
     new_rec = {k: v for k, v in rec.items() if k not in ("step", "format_version")}  # save writes its own

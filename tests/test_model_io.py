@@ -39,7 +39,8 @@ def test_rebase_keeps_the_weights_and_changes_only_run_time_settings(pre, tmp_pa
     src = model_io.save(tmp_path / "m.npz", model, rec)
     assert model.cfg.train.objective == "naive"  # so alpha is a run-time setting too
     cfg = dataclasses.replace(model.cfg, name="faster", adapt=dataclasses.replace(model.cfg.adapt, lr=0.5, stride=1),
-                              meta=dataclasses.replace(model.cfg.meta, inner_lr=0.5))
+                              meta=dataclasses.replace(model.cfg.meta, inner_lr=0.5),
+                              model=dataclasses.replace(model.cfg.model, lstm_unroll=not model.cfg.model.lstm_unroll))
     back, back_rec = model_io.load_file(model_io.rebase(src, cfg, tmp_path / "r.npz"))
     assert back.cfg == cfg and back.step == 7 and back_rec["data"] == rec["data"]
     for a, b in zip(jax.tree.leaves((model.params, model.source_stats)), jax.tree.leaves((back.params, back.source_stats))):

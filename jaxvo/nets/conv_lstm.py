@@ -28,9 +28,12 @@ class ConvLSTM(nnx.Module):
     the cell's memory to the feature alignment; the layers around the cell are normalised.
     """
 
-    def __init__(self, channels: int, kernel: int, *, rngs: nnx.Rngs):
+    def __init__(self, channels: int, kernel: int, *, unroll: bool = False, rngs: nnx.Rngs):
         self.gates = nnx.Conv(2 * channels, 4 * channels, (kernel, kernel), padding="SAME", rngs=rngs)
         self.channels = channels
+        # `model.lstm_unroll`: the scan's steps as straight-line code (`lax.scan(unroll=True)`), the
+        # same function; on XLA:CPU the train step is faster (benchmarks/RESULTS.md).
+        self.unroll = unroll
 
     def step(self, state: LSTMState, x: jax.Array, weights=None) -> tuple[LSTMState, jax.Array]:
         """One time step: `x` `(B, h, w, C)` -> (new state, `h_t`)."""
@@ -63,6 +66,6 @@ class ConvLSTM(nnx.Module):
             s, h = self.step(s, x_t, weights)
             return s, (h, s)
 
-        _, (hs, states) = jax.lax.scan(body, state, jnp.swapaxes(x, 0, 1))
+        _, (hs, states) = jax.lax.scan(body, state, jnp.swapaxes(x, 0, 1), unroll=self.unroll)
         carried = LSTMState(states.h[carry_index], states.c[carry_index])
         return jnp.swapaxes(hs, 0, 1), carried

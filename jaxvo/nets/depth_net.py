@@ -22,7 +22,8 @@ class DepthNet(nnx.Module):
         kw = dict(eps=cfg.norm_eps, rngs=rngs)
         self.remat = cfg.remat
         self.encoder = encoder_class(cfg.encoder)(3, cfg.depth_channels, cfg.depth_kernels, "depth",
-                               lstm_kernel=cfg.lstm_kernel, use_lstm=cfg.conv_lstm, **kw)
+                               lstm_kernel=cfg.lstm_kernel, use_lstm=cfg.conv_lstm,
+                               lstm_unroll=cfg.lstm_unroll, **kw)
         self.decoder = Decoder(cfg.depth_channels, "depth", num_scales=cfg.num_scales, out_channels=1, **kw)
         self.disp_min, self.disp_max = 1.0 / cfg.max_depth, 1.0 / cfg.min_depth
 

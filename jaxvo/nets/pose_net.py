@@ -50,7 +50,8 @@ class PoseNet(nnx.Module):
         self.coords = cfg.pose_coords
         self.remat = cfg.remat
         self.encoder = encoder_class(cfg.encoder)(10 if cfg.pose_coords else 8, cfg.pose_channels, cfg.pose_kernels, "pose",
-                               lstm_kernel=cfg.lstm_kernel, use_lstm=cfg.conv_lstm, **kw)
+                               lstm_kernel=cfg.lstm_kernel, use_lstm=cfg.conv_lstm,
+                               lstm_unroll=cfg.lstm_unroll, **kw)
         c = cfg.pose_channels[-1]
         self.rotation = _Branch(c, cfg.pose_hidden, "pose.rot", **kw)
         self.translation = _Branch(c, cfg.pose_hidden, "pose.trans", **kw)

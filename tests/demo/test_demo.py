@@ -41,7 +41,11 @@ def test_shipped_model_is_the_wide_jitter_recipe_with_its_run_time_rate():
     pre = model_io.load(shipped_model())
     assert pre.cfg.name == "mini_batch8_wide_jitter_online" and pre.step == pre.cfg.train.steps == 2000
     recipe = load_config(str(Path(__file__).parents[2] / "configs" / "mini_batch8_wide_jitter_online.py"))
-    assert pre.cfg.model == recipe.model and pre.cfg.loss == recipe.loss and pre.cfg.meta == recipe.meta
+    # The file was pretrained, and is measured, with the ConvLSTM's scan as a while loop; the
+    # recipe now unrolls it (`model.lstm_unroll`, the same function).
+    assert not pre.cfg.model.lstm_unroll and recipe.model.lstm_unroll
+    assert pre.cfg.model == dataclasses.replace(recipe.model, lstm_unroll=False)
+    assert pre.cfg.loss == recipe.loss and pre.cfg.meta == recipe.meta
     assert pre.cfg.adapt == recipe.adapt
     assert dataclasses.replace(pre.cfg.train, seed=0) == dataclasses.replace(recipe.train, seed=0)
     assert (pre.cfg.model.height, pre.cfg.model.width, pre.cfg.model.window_len) == (32, 96, 3)

@@ -1,5 +1,7 @@
-"""`model.remat`: the rematerialised encoders give the same meta-loss and exact meta-gradient
-(first and second order through the recomputation), and really run under `jax.checkpoint`."""
+"""The structure switches that must not change the function: `model.remat` (the
+rematerialised encoders) and `model.lstm_unroll` (the ConvLSTM's scan as straight-line code)
+give the same meta-loss and exact meta-gradient (first and second order), and really change
+the program."""
 
 import dataclasses
 
@@ -22,8 +24,11 @@ MICRO = config.override(config.tiny(), [
     "loss.use_mask=False"])
 
 
-def _problem(remat):
-    cfg = dataclasses.replace(MICRO, model=dataclasses.replace(MICRO.model, remat=remat))
+VARIANTS = {"plain": ("none", False), "remat": ("encoders", False), "unrolled": ("none", True)}
+
+
+def _problem(remat, unroll):
+    cfg = dataclasses.replace(MICRO, model=dataclasses.replace(MICRO.model, remat=remat, lstm_unroll=unroll))
     graphdef, params, stats = model.init(jax.random.PRNGKey(0), cfg.model)
     to64 = lambda t: jax.tree.map(lambda x: jnp.asarray(x, jnp.float64), t)  # noqa: E731
     m = cfg.model
@@ -38,19 +43,20 @@ def _problem(remat):
 def results():
     out = {}
     with enable_x64():
-        for remat in ("none", "encoders"):
-            params, state, d_i, d_next, task = _problem(remat)
+        for name, (remat, unroll) in VARIANTS.items():
+            params, state, d_i, d_next, task = _problem(remat, unroll)
             exact = jax.jit(lambda p, s, a, b, task=task: meta_value_and_grad(p, s, a, b, task, alpha=0.5, first_order=False))
             (meta, _), grads = exact(params, state, d_i, d_next)
             jaxpr = jax.make_jaxpr(lambda p, s, d, task=task: naive_value_and_grad(p, s, d, task))(params, state, d_i)
-            out[remat] = (float(meta), jax.tree.map(np.asarray, grads), str(jaxpr))
+            out[name] = (float(meta), jax.tree.map(np.asarray, grads), str(jaxpr))
     return out
 
 
-def test_exact_meta_gradient_is_unchanged(results):
+@pytest.mark.parametrize("variant", ["remat", "unrolled"])
+def test_exact_meta_gradient_is_unchanged(results, variant):
     """The exact meta-gradient differentiates through the inner gradient (Hessian-vector
-    products): the recomputation must be right in first and second order."""
-    (m0, g0, _), (m1, g1, _) = results["none"], results["encoders"]
+    products): the recomputation and the unrolled scan must be right in first and second order."""
+    (m0, g0, _), (m1, g1, _) = results["plain"], results[variant]
     np.testing.assert_allclose(m1, m0, rtol=1e-12)
     assert max(float(np.max(np.abs(x))) for x in jax.tree.leaves(g0)) > 0
     for a, b in zip(jax.tree.leaves(g0), jax.tree.leaves(g1)):
@@ -58,8 +64,14 @@ def test_exact_meta_gradient_is_unchanged(results):
 
 
 def test_encoders_run_under_checkpoint_only_when_asked(results):
-    assert "checkpoint" in results["encoders"][2] or "remat" in results["encoders"][2]
-    assert "checkpoint" not in results["none"][2] and "remat" not in results["none"][2]
+    assert "checkpoint" in results["remat"][2] or "remat" in results["remat"][2]
+    assert "checkpoint" not in results["plain"][2] and "remat" not in results["plain"][2]
+
+
+def test_the_conv_lstm_scan_is_unrolled_only_when_asked(results):
+    n = MICRO.model.window_len
+    assert f"unroll={n}" in results["unrolled"][2] and f"unroll={n}" not in results["plain"][2]
+    assert "unroll=1" in results["plain"][2]
 
 
 def test_unknown_policy_is_a_clear_error():

@@ -2,7 +2,7 @@
 
 An encoder module defines `Encoder`, an `nnx.Module` built as
 
-    Encoder(cin, channels, kernels, name, *, lstm_kernel, use_lstm, eps, rngs)
+    Encoder(cin, channels, kernels, name, *, lstm_kernel, use_lstm, eps, rngs, lstm_unroll=False)
 
 with `__call__(x (B, N, H, W, cin), ctx, state) -> (features, state, stats)`: per-level
 features, finest first, `(B, N, h_l, w_l, channels[l])`, the ConvLSTM state carried after

@@ -16,7 +16,7 @@ from jaxvo.nets.statistics import Alignment
 class Encoder(nnx.Module):
     """Levels of (stride-2 conv, stride-1 conv), each ConvNorm; optional ConvLSTM at the bottom."""
 
-    def __init__(self, cin, channels, kernels, name, *, lstm_kernel, use_lstm, eps, rngs):
+    def __init__(self, cin, channels, kernels, name, *, lstm_kernel, use_lstm, eps, rngs, lstm_unroll=False):
         layers = {}
         for i, (c, k) in enumerate(zip(channels, kernels)):
             layers[f"{i}a"] = ConvNorm(cin, c, k, 2, f"{name}.enc{i}a", eps=eps, rngs=rngs)
@@ -24,7 +24,7 @@ class Encoder(nnx.Module):
             cin = c
         self.layers = nnx.Dict(layers)
         self.levels = len(channels)
-        self.lstm = ConvLSTM(channels[-1], lstm_kernel, rngs=rngs) if use_lstm else None
+        self.lstm = ConvLSTM(channels[-1], lstm_kernel, unroll=lstm_unroll, rngs=rngs) if use_lstm else None
 
     @staticmethod
     def feature_shapes(channels, height: int, width: int) -> list[tuple[int, int, int]]:
