@@ -280,6 +280,8 @@ def parse(argv=None) -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=0, help="random-init seed")
     p.add_argument("--cache", default=None, metavar="DIR", help="synthetic data cache")
     p.add_argument("--out", default=None, metavar="FILE", help="also append the JSON lines to FILE")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE",
+                   help="a config override, e.g. model.lstm_unroll=False (repeatable)")
     return p.parse_args(argv)
 
 
