@@ -32,7 +32,9 @@ Updates (`cfg.adapt.optimizer`): `sgd`, the plain step `theta - lr g` of Eq. 2 a
 outer update (the paper's reading, lr = alpha = 1e-4), or `adam` at `lr` with the pretraining
 betas (0.9, 0.99); either with an optional coupled L2 decay `adapt.weight_decay` and an
 optional pull toward the pretrained theta_0, `adapt.anchor` (L2-SP; theta_0 is kept in the
-optimizer state). The optimizer state lives in `OnlineState`. Each step also reports the size of its update `|theta_{t+1} -
+optimizer state). The optimizer state lives in `OnlineState`. `meta` may check each step that
+its inner step generalised (`adapt.gate`: one more forward at theta on D_{i+1}; the update, and
+with "pose" the poses, are taken only where `L(theta', D_{i+1}) < L(theta, D_{i+1})`). Each step also reports the size of its update `|theta_{t+1} -
 theta_t|` and, for `meta`, of the inner step `|theta' - theta_t|`, so a run shows whether the
 inner step of Eq. 3 does anything; and (`meta.align=window`) how far the aligned statistics drift
 from plain LayerNorm's along the sequence (`alignment_drift`, `align_drift` in the metrics). A non-finite loss or gradient keeps
