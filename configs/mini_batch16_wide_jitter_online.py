@@ -13,7 +13,7 @@ town_sunny 11 at step 2,000 t_err 9.80 %, r_err 19.88, abs rel 0.317 (the shippe
 10.4, 0.377). On the 09s, meta online fog 19.80 / 16.55, dusk 22.85 / 22.57, photo 8.16 / 10.17
 (t_err % / r_err), against the shipped file's 12.74 / 14.79, 10.35 / 10.50, 11.53 / 10.81:
 better on photo only, and above the 32x96 baseline on dusk. Seed 2 on the 10s, paired with the
-batch-8 seed 2 (`vo_quality_seq10.md`): meta online fog 34.50 / 26.86, dusk 42.70 / 27.59,
+batch-8 seed 2 (`experiments/results/mini_batch16_wide_jitter_online/vo_quality_seq10.md`): meta online fog 34.50 / 26.86, dusk 42.70 / 27.59,
 photo 12.07 / 9.50, against 24.92 / 19.91, 18.27 / 16.23, 11.96 / 9.25. Not shipped.
 
 Run:
