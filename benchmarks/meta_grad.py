@@ -195,7 +195,7 @@ def setup(args) -> tuple:
     shape = {k: v for k, v in (("height", args.height), ("width", args.width), ("window_len", args.window)) if v}
     cfg = config.override(dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, **shape)), args.set)
     if args.ckpt and args.set:  # an override may change the structure (e.g. the scan's unroll), not the params
-        graphdef = model.init(jax.random.PRNGKey(0), cfg.model)[0]
+        graphdef = model_io.abstract(cfg)[0]
     if not args.ckpt:
         graphdef, params, stats = model.init(jax.random.PRNGKey(args.seed), cfg.model)
         init = f"random init (seed {args.seed})"
