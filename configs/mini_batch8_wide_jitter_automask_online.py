@@ -20,7 +20,7 @@ std 0.0008 against the truth's 0.138 m. Frozen on the 09s t_err 90.8, 94.1, 89.9
 photo); the evaluation was stopped after the naive rows (83.6-94.1 %; `vo_quality_stopped.log`).
 With the true depth and pose, warping beats the unwarped frame on 81 % of the in-view pixels
 at 32x96 (96 % at 128x416, town_sunny 00), so the mask does not starve the loss at the
-truth; it does near a motion that is too small: a pixel whose forward flow the pose
+truth. The likely mechanism (a reading, not measured): near a motion that is too small, a pixel whose forward flow the pose
 under-estimates is explained better by the unwarped frame and leaves the loss, with the
 evidence that the motion is larger. At run time only, on the shipped weights
 (`online_rate_seq09_automask.md` in the shipped config's results), it is worse too: fog 09
