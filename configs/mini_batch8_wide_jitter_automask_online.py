@@ -19,10 +19,11 @@ reads the rotation (pitch correlation +0.88, yaw +0.50) but not the translation:
 std 0.0008 against the truth's 0.138 m. Frozen on the 09s t_err 90.8, 94.1, 89.9 % (fog, dusk,
 photo); the evaluation was stopped after the naive rows (83.6-94.1 %; `vo_quality_stopped.log`).
 With the true depth and pose, warping beats the unwarped frame on 81 % of the in-view pixels
-at 32x96 (96 % at 128x416, town_sunny 00), so the mask does not starve the loss at the
-truth. The likely mechanism (a reading, not measured): near a motion that is too small, a pixel whose forward flow the pose
-under-estimates is explained better by the unwarped frame and leaves the loss, with the
-evidence that the motion is larger. At run time only, on the shipped weights
+at 32x96 (96 % at 128x416, town_sunny 00; `python experiments/automask_probe.py`), so the
+mask does not starve the loss at the truth. The likely mechanism (a reading, not measured):
+near a motion that is too small, a pixel whose forward flow the pose under-estimates is
+explained better by the unwarped frame and leaves the loss, with the evidence that the motion
+is larger. At run time only, on the shipped weights
 (`online_rate_seq09_automask.md` in the shipped config's results), it is worse too: fog 09
 19.64 / 25.47, dusk 20.70 / 20.63, photo 12.67 / 11.34 (shipped 12.74 / 14.79, 10.35 / 10.50,
 11.53 / 10.81). Not shipped.

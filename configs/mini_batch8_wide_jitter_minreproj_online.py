@@ -9,8 +9,7 @@ check requires it).
 Without monodepth2's auto-masking: with `loss.automask=True` as well, the same recipe's
 translation collapsed (validation on town_sunny 11 t_err 106.6 % and 105.3 % at steps 500 and
 1,000; the run was stopped), as `configs/mini_batch8_wide_jitter_automask_online.py` did with
-MaskNet. The run-time rule is the shipped one (stride 1,
-lr = alpha = 0.1).
+MaskNet. The run-time rule is the shipped one (stride 1, lr = alpha = 0.1).
 
 Measured (seed 0, 2026-12-21; `experiments/results/mini_batch8_wide_jitter_minreproj_online/`):
 pretrained in 16.0 min beside a 64x208 pretraining (2.2 steps/s); validation on town_sunny 11
