@@ -52,7 +52,7 @@ def main() -> None:
     rel = relative_poses(seq.gt_poses)  # T_{t <- t+1}
     carry = model.init_carry(m, 1)
     forward = jax.jit(lambda x: model.apply(pre.graphdef, pre.params, stream_stats(pre.source_stats, 1), x, carry,
-                                            beta=1.0)[0])
+                                            beta=1.0, downsample=m.input_downsample)[0])
 
     def pair_loss(vec, images, depths, K):
         total, (h, w) = 0.0, images.shape[2:4]

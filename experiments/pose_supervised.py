@@ -74,7 +74,8 @@ def main() -> None:
 
     def predict(params, x):
         carry = model.init_carry(m, x.shape[0])
-        out, _, _ = model.apply(graphdef, params, stream_stats(source, x.shape[0]), x, carry, beta=1.0)
+        out, _, _ = model.apply(graphdef, params, stream_stats(source, x.shape[0]), x, carry, beta=1.0,
+                                downsample=m.input_downsample)
         return out["pose"]
 
     mean = y_train.reshape(-1, 6).mean(0)

@@ -55,6 +55,12 @@ class ModelConfig:
     # encoder's inputs and outputs for the backward and recomputes the rest (memory against
     # time; the values and gradients are the same). "none" stores every activation.
     remat: str = "none"
+    # The networks see the window area-averaged by this factor (height and width must divide
+    # by it); their disparities and masks are upsampled back (bilinear), so the warping and the
+    # loss run at height x width, as in monodepth2's full-resolution loss: a motion of a fraction
+    # of the network's pixel still moves the loss. Not the paper's (paper: 1, the loss at the
+    # network's resolution); the run-time cost is the loss at height x width.
+    input_downsample: int = 1
 
 
 @dataclasses.dataclass(frozen=True)
@@ -340,6 +346,12 @@ def validate(cfg: Config) -> Config:
     need(m.encoder in encoders(), "model.encoder", m.encoder, "one of " + ", ".join(map(repr, encoders())))
     need(m.height >= 2, "model.height", m.height, "an integer >= 2")
     need(m.width >= 2, "model.width", m.width, "an integer >= 2")
+    f = m.input_downsample
+    need(isinstance(f, int) and f >= 1, "model.input_downsample", f, "an integer >= 1")
+    need(m.height % f == 0 and m.width % f == 0, "model.input_downsample", f,
+         f"a factor of model.height={m.height} and model.width={m.width}")
+    need(m.height // f >= 2 and m.width // f >= 2, "model.input_downsample", f,
+         "a factor that leaves the networks at least 2x2 px")
     need(m.window_len >= 2, "model.window_len", m.window_len, "at least 2 frames")
     for name in ("depth", "pose", "mask"):
         ch, ks = getattr(m, f"{name}_channels"), getattr(m, f"{name}_kernels")

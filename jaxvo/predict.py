@@ -66,8 +66,8 @@ def list_images(spec: str | os.PathLike) -> list[Path]:
     return files
 
 
-@functools.partial(jax.jit, static_argnames=("graphdef", "align"))
-def window_step(params, state: StreamState, frames: jax.Array, *, graphdef, align=None):
+@functools.partial(jax.jit, static_argnames=("graphdef", "align", "downsample"))
+def window_step(params, state: StreamState, frames: jax.Array, *, graphdef, align=None, downsample: int = 1):
     """One window, frozen (`beta = 1.0`); returns the state after its last frame.
 
     Args:
@@ -76,6 +76,7 @@ def window_step(params, state: StreamState, frames: jax.Array, *, graphdef, alig
         frames: `(1, N, h, w, 3)` in [0, 1] at the model's resolution.
         graphdef: network structure (static).
         align: `cfg.meta.align` where the config has it (static), else None.
+        downsample: `cfg.model.input_downsample` (static).
 
     Returns:
         `(disp, state)`: `(N, h, w)` finest-scale disparity and the state after frame N - 1.
@@ -84,7 +85,7 @@ def window_step(params, state: StreamState, frames: jax.Array, *, graphdef, alig
     n = frames.shape[1]
     kw = {} if align is None else {"align": align}
     out, stats, carry = model.apply(graphdef, params, state.stats, frames, state.carry,
-                                    beta=1.0, carry_index=n - 1, **kw)
+                                    beta=1.0, carry_index=n - 1, downsample=downsample, **kw)
     return out["disp"][0][0, ..., 0], StreamState(stats, carry)
 
 
@@ -111,7 +112,7 @@ def predict_disparity(pre, images: Iterable[np.ndarray]) -> Iterator[np.ndarray]
         nonlocal state
         frames = frames + [frames[-1]] * (n - len(frames))  # fill a partial window with repeats
         disp, after = window_step(pre.params, state if not sliding else start, np.stack(frames)[None],
-                                  graphdef=pre.graphdef, align=align)
+                                  graphdef=pre.graphdef, align=align, downsample=cfg.model.input_downsample)
         state = after
         disp = np.asarray(disp)
         if not np.isfinite(disp).all():

@@ -68,6 +68,7 @@ def test_defaults_are_the_papers_readings():
     assert (c.adapt.optimizer, c.meta.align, c.meta.lstm_state, c.loss.l1) == ("sgd", "window", "window", "sum")
     assert config.train_stride(c) == config.adapt_stride(c) == c.model.window_len - 1 == 8
     assert c.meta.inner_lr == c.train.lr == c.adapt.lr == 1e-4
+    assert c.model.input_downsample == 1  # the loss at the network's resolution
     m = config.mini()
     assert m.meta.inner_lr == m.train.lr == m.adapt.lr  # the paper's ratio in the CPU preset too
 

@@ -129,19 +129,25 @@ def meta_value_and_grad(params, state, d_i, d_next, task: Task, *, alpha, first_
 
 
 def _first_order_value_and_grad(params, state, d_i, d_next, task: Task, alpha):
-    """`meta_value_and_grad(..., first_order=True, scan=True)` (same outputs), as a scan over the windows."""
+    """`meta_value_and_grad(..., first_order=True, scan=True)` (same outputs), as a scan over the windows.
+
+    The gradient and the parameters each iteration started from ride in the carry, so after
+    the second iteration it holds `grad L(theta', D_{i+1})` and theta' itself; only the losses
+    and aux are stacked. Stacking the gradients as well costs a dynamic-update-slice per
+    parameter in the body and a slice per parameter after it (benchmarks/RESULTS.md, "Fewer
+    kernels").
+    """
     grad_fn = jax.value_and_grad(task_loss, has_aux=True)
 
     def step(carry, window):  # one `theta <- theta - alpha grad L(theta, D)`, state handed on
-        p, s = carry
+        p, s, _, _ = carry
         (loss, aux), g = grad_fn(p, s, window, task)
-        return (jax.tree.map(lambda x, gx: x - alpha * gx, p, g), aux["state"]), (loss, aux, g)
+        return (jax.tree.map(lambda x, gx: x - alpha * gx, p, g), aux["state"], p, g), (loss, aux)
 
     windows = jax.tree.map(lambda a, b: jnp.stack([a, b]), d_i, d_next)
-    _, (losses, auxes, grads) = jax.lax.scan(step, (params, state), windows)
-    at = lambda k: jax.tree.map(lambda x: x[k], (losses, auxes, grads))
-    (inner_loss, inner_aux, inner_g), (outer_loss, outer_aux, outer_g) = at(0), at(1)
-    adapted = jax.tree.map(lambda p, g: p - alpha * g, params, inner_g)
+    zeros = jax.tree.map(jnp.zeros_like, params)
+    (_, _, adapted, outer_g), (losses, auxes) = jax.lax.scan(step, (params, state, params, zeros), windows)
+    (inner_loss, inner_aux), (outer_loss, outer_aux) = (jax.tree.map(lambda x: x[k], (losses, auxes)) for k in (0, 1))
     return (outer_loss, {"inner_loss": inner_loss, "inner": inner_aux, "outer": outer_aux, "adapted": adapted}), outer_g
 
 

@@ -99,7 +99,8 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
     per_window = task.lstm_state == "window"
     carry_in = jax.tree.map(jnp.zeros_like, state.carry) if per_window else state.carry
     out, stats, carry = model.apply(graphdef, params, state.stats, images, carry_in,
-                                    beta=beta, carry_index=carry_index, align=task.align)
+                                    beta=beta, carry_index=carry_index, align=task.align,
+                                    downsample=task.model.input_downsample)
     if per_window:
         carry = state.carry
     T_src_tgt = _pairs(pose_vec_to_matrix(out["pose"]))  # T_{t-1 <- t}, (B (N-1), 4, 4)
@@ -122,7 +123,8 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
         # theta, so its gradient (and the exact meta-gradient) is the true one.
         inputs = jnp.concatenate([target, warped_full, jnp.abs(warped_full - target)], -1)
         mask_out, stats = model.apply_mask(graphdef, params, stats, inputs.reshape(b, n - 1, h, w, 9),
-                                           beta=beta, carry_index=carry_index, align=task.align)
+                                           beta=beta, carry_index=carry_index, align=task.align,
+                                           downsample=task.model.input_downsample)
         masks = [_pairs(m) for m in mask_out["mask"]]
         observed.update(mask_out["observed"])
 

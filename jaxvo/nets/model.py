@@ -5,7 +5,10 @@ splits them into a static `graphdef` and a plain nested dict of parameters; `app
 them inside the caller's trace, runs the network, and returns everything that changed as
 values: outputs, feature statistics (section 4.3) and ConvLSTM carry (section 4.2).
 
-Shapes: `frames` `(B, N, H, W, 3)` in [0, 1]; statistics `{layer: FeatureStats}` with `(B,)`
+Shapes: `frames` `(B, N, H, W, 3)` in [0, 1] at `model.height x width`; with
+`model.input_downsample = f > 1` the sub-networks run on the window area-averaged to
+`(H / f, W / f)` and their disparities and masks come back upsampled to `(H, W)` (bilinear), so
+everything outside this module sees one resolution; statistics `{layer: FeatureStats}` with `(B,)`
 leaves per stream (`()` for the source statistics `F_s`); carry `{'depth': LSTMState,
 'pose': LSTMState}` (empty when ConvLSTM is off).
 """
@@ -46,6 +49,22 @@ class VONet(nnx.Module):
         self.mask = MaskNet(cfg, rngs=rngs)
 
 
+def _area_down(x: jax.Array, f: int) -> jax.Array:
+    """`(B, N, H, W, C)` -> `(B, N, H / f, W / f, C)`: the mean of each `f x f` block."""
+    if f == 1:
+        return x
+    b, n, h, w, c = x.shape
+    return x.reshape(b, n, h // f, f, w // f, f, c).mean(axis=(3, 5))
+
+
+def _bilinear_up(x: jax.Array, f: int) -> jax.Array:
+    """`(B, N, h, w, C)` -> `(B, N, f h, f w, C)`, bilinear (half-pixel centres, edges clamped)."""
+    if f == 1:
+        return x
+    b, n, h, w, c = x.shape
+    return jax.image.resize(x, (b, n, h * f, w * f, c), "linear")
+
+
 def init(key: jax.Array, cfg: ModelConfig) -> tuple[nnx.GraphDef, Params, Stats]:
     """Initialises the network.
 
@@ -68,14 +87,15 @@ def init_carry(cfg: ModelConfig, batch: int) -> dict:
     if not cfg.conv_lstm:
         return {}
     shapes = encoder_class(cfg.encoder).feature_shapes
+    h, w = cfg.height // cfg.input_downsample, cfg.width // cfg.input_downsample
     return {
-        "depth": zeros_state(batch, *shapes(cfg.depth_channels, cfg.height, cfg.width)[-1]),
-        "pose": zeros_state(batch, *shapes(cfg.pose_channels, cfg.height, cfg.width)[-1]),
+        "depth": zeros_state(batch, *shapes(cfg.depth_channels, h, w)[-1]),
+        "pose": zeros_state(batch, *shapes(cfg.pose_channels, h, w)[-1]),
     }
 
 
 def apply(graphdef, params: Params, stats: Stats, frames: jax.Array, carry: dict, *, beta, carry_index: int = 0,
-          align: str = "window"):
+          align: str = "window", downsample: int = 1):
     """Predicts depth of every frame and the relative pose of every consecutive pair.
 
     Args:
@@ -89,17 +109,24 @@ def apply(graphdef, params: Params, stats: Stats, frames: jax.Array, carry: dict
         carry_index: frame (and pair) after which statistics and carry are handed to the next
             window: `stride - 1` for windows `stride` frames apart (statistics: `align="frame"` only).
         align: `"window"` (one Eq. 6 update per window) or `"frame"` (statistics.py).
+        downsample: `model.input_downsample` (static; not part of the graphdef, so a model
+            pretrained with one factor runs with another).
 
     Returns:
         `(outputs, stats, carry)`. outputs: `disp` and `depth` lists over scales (finest first)
-        of `(B, N, H_s, W_s, 1)` (depth in m), `pose` `(B, N - 1, 6)` vectors of `T_prev_cur`,
+        of `(B, N, H_s, W_s, 1)` (depth in m; `H_0 = H` whatever `model.input_downsample`), `pose` `(B, N - 1, 6)` vectors of `T_prev_cur`,
         `observed` the batch-mean per-layer statistics (to collect `F_s`).
     """
     chex.assert_rank(frames, 5)
     model = nnx.merge(graphdef, params)
     ctx = Alignment(stats, beta, carry_index, statistics.check_unit(align))
-    disp, depth, depth_state, depth_stats = model.depth(frames, ctx, carry.get("depth"))
-    pose, pose_state, pose_stats = model.pose(frames, disp[0], ctx, carry.get("pose"))
+    f = downsample
+    small = _area_down(frames, f)
+    disp, depth, depth_state, depth_stats = model.depth(small, ctx, carry.get("depth"))
+    pose, pose_state, pose_stats = model.pose(small, disp[0], ctx, carry.get("pose"))
+    if f > 1:  # disparity is what is interpolated (monodepth2), depth follows from it
+        disp = [_bilinear_up(d, f) for d in disp]
+        depth = [1.0 / d for d in disp]
     new_carry = {"depth": depth_state, "pose": pose_state} if carry else {}
     carried, observed = _split(depth_stats | pose_stats)
     outputs = {"disp": disp, "depth": depth, "pose": pose, "observed": observed}
@@ -107,12 +134,17 @@ def apply(graphdef, params: Params, stats: Stats, frames: jax.Array, carry: dict
 
 
 def apply_mask(graphdef, params: Params, stats: Stats, inputs: jax.Array, *, beta, carry_index: int = 0,
-               align: str = "window"):
-    """MaskNet on `(B, N - 1, H, W, 9)` residual inputs -> (`{'mask': [...], 'observed': ...}`, stats)."""
+               align: str = "window", downsample: int = 1):
+    """MaskNet on `(B, N - 1, H, W, 9)` residual inputs -> (`{'mask': [...], 'observed': ...}`, stats).
+
+    With `model.input_downsample = f` it sees the inputs area-averaged by f and its masks come
+    back upsampled by f, as `apply`'s disparities."""
     chex.assert_rank(inputs, 5)
     model = nnx.merge(graphdef, params)
     ctx = Alignment(stats, beta, carry_index, statistics.check_unit(align))
-    masks, mask_stats = model.mask(inputs, ctx)
+    f = downsample
+    masks, mask_stats = model.mask(_area_down(inputs, f), ctx)
+    masks = [_bilinear_up(m, f) for m in masks]
     carried, observed = _split(mask_stats)
     return {"mask": masks, "observed": observed}, {**stats, **carried}
 
