@@ -29,6 +29,9 @@ excluded) in the traced program, scan bodies times their length, remat recomputa
 `gflops_fma` / `peak_frac_fma` are the ones to compare with an FMA peak. Precision is the
 default one for both the model and the peak (on GPUs that allows TF32 for f32).
 
+Kernels: `kernels` counts the compiled program's top-level fusions, convolutions and dots
+(`kernel_count`), what XLA:CPU generates code for one by one.
+
 Memory: `xla_temp_mb` / `xla_args_mb` / `xla_out_mb` are XLA's buffer assignment of the compiled
 step (exact and deterministic, CPU and GPU). On CPU, `rss_peak_mb` is the peak resident set while
 the timed runs execute (VmHWM reset through /proc/self/clear_refs after compile and malloc_trim;
@@ -51,6 +54,7 @@ import dataclasses
 import json
 import math
 import os
+import re
 import statistics
 import subprocess
 import sys
@@ -231,6 +235,24 @@ def step_functions(cfg, graphdef) -> dict:
     }
 
 
+def kernel_count(compiled) -> dict | None:
+    """Top-level kernels of a compiled program: the fusions, convolutions and dots of its
+    unfused computations (entry, loop bodies and conditions), from the optimised HLO text;
+    None where the backend gives no text. On XLA:CPU a lone op is a fusion too (`wrapped_*`)."""
+    try:
+        text = compiled.as_text()
+    except Exception:  # noqa: BLE001  (not every backend prints its module)
+        return None
+    counts = {"fusion": 0, "convolution": 0, "dot": 0}
+    for comp in re.split(r"\n(?=\S)", text):
+        head = comp.split("\n", 1)[0].split("(")[0]
+        if "fused" in head:  # the body of a fusion, not a kernel of its own
+            continue
+        for m in re.finditer(r"=\s*\S+\s+(fusion|convolution|dot)\(", comp):
+            counts[m.group(1)] += 1
+    return counts
+
+
 def measure(name: str, fn, inputs: tuple, runs: int, options: dict | None = None) -> tuple[dict, object]:
     """Compiles (with XLA compiler `options`, if any) and times one step -> (row, the last result)."""
     trim()
@@ -245,6 +267,7 @@ def measure(name: str, fn, inputs: tuple, runs: int, options: dict | None = None
         compile_s, split = t3 - t0, (t1 - t0, t2 - t1, t3 - t2)
         del lowered
     flops = xla_flops(compiled)
+    kernels = kernel_count(compiled)
     fma = fma_flops(traced.jaxpr.jaxpr)
     del traced
     mem = compiled.memory_analysis()
@@ -265,7 +288,7 @@ def measure(name: str, fn, inputs: tuple, runs: int, options: dict | None = None
         "bench": "meta_grad", "step": name, "compile_s": round(compile_s, 3),
         **dict(zip(("trace_s", "lower_s", "xla_compile_s"), (round(x, 3) for x in split))), "first_run_s": round(first_s, 4),
         "median_s": round(med, 5), "min_s": round(min(times), 5), "max_s": round(max(times), 5), "runs": runs,
-        "gflops_xla": round(flops / 1e9, 4), "gflops_fma": round(fma / 1e9, 4),
+        "gflops_xla": round(flops / 1e9, 4), "gflops_fma": round(fma / 1e9, 4), "kernels": kernels,
         "gflop_s_xla": round(flops / med / 1e9, 3), "gflop_s_fma": round(fma / med / 1e9, 3),
         "xla_temp_mb": round(mem.temp_size_in_bytes / 2**20, 2), "xla_args_mb": round(mem.argument_size_in_bytes / 2**20, 2),
         "xla_out_mb": round(mem.output_size_in_bytes / 2**20, 2),

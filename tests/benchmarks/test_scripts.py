@@ -69,6 +69,9 @@ def test_meta_grad_prints_peak_step_and_bwd_rows(micro, tmp_path, capsys):
     assert [r.get("step", r["bench"]) for r in rows] == ["fma_peak", "forward", "train", "bwd"]
     assert all(r["gflops_fma"] > 0 and r["gflops_xla"] > 0 for r in rows[1:])
     assert rows[0]["gflop_s"] > 0 and rows[1]["xla_temp_mb"] >= 0 and rows[1]["height"] == 16
+    fwd, train = rows[1]["kernels"], rows[2]["kernels"]
+    assert fwd["convolution"] > 0 and train["convolution"] > fwd["convolution"]  # the backward's convolutions
+    assert sum(train.values()) > sum(fwd.values())
 
 
 def test_pretrain_throughput_summary_by_hand():
