@@ -152,6 +152,16 @@ def save(path, pre: Pretrained, record: dict) -> Path:
 # Settings of the program, not of the function: the same values and gradients either way
 # (tests/nets/test_remat.py), so a model may be rebased across them.
 PROGRAM_FIELDS = ("model.remat", "model.lstm_unroll")
+# The loss's resolution around a network of fixed size (`model.input_downsample`): the windows
+# are `height x width` and the networks see them at `height / f x width / f`. A rebase may move
+# the loss to another size as long as the networks' own size stays, and the file then keeps the
+# size its pretraining saw under `pretrained_size`.
+LOSS_SIZE_FIELDS = ("model.height", "model.width", "model.input_downsample")
+
+
+def network_size(m) -> tuple[int, int]:
+    """`(H, W)` the networks of `ModelConfig` `m` run at."""
+    return m.height // m.input_downsample, m.width // m.input_downsample
 
 
 def rebase(src, cfg: Config, dest) -> Path:
@@ -159,9 +169,10 @@ def rebase(src, cfg: Config, dest) -> Path:
 
     The weights, source statistics and step are kept. `cfg` may differ from the file's config in
     its name and in `adapt.*`, in `meta.inner_lr` when the model was pretrained on the loss
-    alone (`train.objective="naive"` never reads alpha), and in `PROGRAM_FIELDS`, which change
-    how the network is computed, not what. Anything else would describe a pretraining the
-    weights did not have.
+    alone (`train.objective="naive"` never reads alpha), in `PROGRAM_FIELDS`, which change
+    how the network is computed, not what, and in `LOSS_SIZE_FIELDS` where the networks' own
+    size (`network_size`) stays: then the record keeps `pretrained_size`, the height, width and
+    factor pretraining saw. Anything else would describe a pretraining the weights did not have.
 
     Raises:
         ValueError: naming `src` and the fields that differ but may not.
@@ -172,6 +183,12 @@ def rebase(src, cfg: Config, dest) -> Path:
         run_time.append("meta.inner_lr")
     new_rec = {k: v for k, v in rec.items() if k not in ("step", "format_version")}  # save writes its own
     new_rec["config"] = to_dict(cfg)
+    old_m, new_m = pre.cfg.model, cfg.model
+    if network_size(new_m) == network_size(old_m):
+        run_time += LOSS_SIZE_FIELDS
+        if (new_m.height, new_m.width) != (old_m.height, old_m.width):
+            new_rec.setdefault("pretrained_size", {"height": old_m.height, "width": old_m.width,
+                                                   "input_downsample": old_m.input_downsample})
     diff = records.differences(rec, new_rec, ignore=run_time)
     if diff:
         raise ValueError(f"{src}: the new config changes what pretraining read ({'; '.join(diff)}); "

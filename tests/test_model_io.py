@@ -53,6 +53,25 @@ def test_rebase_keeps_the_weights_and_changes_only_run_time_settings(pre, tmp_pa
     assert not (tmp_path / "w.npz").exists()
 
 
+def test_rebase_moves_the_loss_size_around_the_same_network_and_says_what_pretraining_saw(pre, tmp_path):
+    import dataclasses
+
+    model, rec = pre
+    m = model.cfg.model
+    src = model_io.save(tmp_path / "m.npz", model, rec)
+    big = dataclasses.replace(model.cfg, model=dataclasses.replace(m, height=2 * m.height, width=2 * m.width,
+                                                                   input_downsample=2))
+    back, back_rec = model_io.load_file(model_io.rebase(src, big, tmp_path / "big.npz"))
+    assert back.cfg == big and model_io.network_size(back.cfg.model) == (m.height, m.width)
+    assert back_rec["pretrained_size"] == {"height": m.height, "width": m.width, "input_downsample": 1}
+    # rebased again (back to the network's size, say), the file still names the pretraining's size
+    _, again = model_io.load_file(model_io.rebase(tmp_path / "big.npz", model.cfg, tmp_path / "again.npz"))
+    assert again["pretrained_size"] == back_rec["pretrained_size"]
+    other = dataclasses.replace(model.cfg, model=dataclasses.replace(m, height=2 * m.height, width=2 * m.width))
+    with pytest.raises(ValueError, match=rf"model.height: {m.height} \(run\) != {2 * m.height} \(requested\)"):
+        model_io.rebase(src, other, tmp_path / "w.npz")  # a network of another size: not a run-time change
+
+
 def test_bad_files_name_the_problem(pre, tmp_path):
     model, rec = pre
     with pytest.raises(FileNotFoundError, match="no such model file"):
