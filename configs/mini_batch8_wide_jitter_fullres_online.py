@@ -8,8 +8,22 @@ and masks are upsampled back to 64x192 for the warping and the loss, as in monod
 full-resolution loss. At 32x96 one pixel is about a degree of rotation; at 64x192 the same
 turn moves the loss's pixels twice as far, in pretraining and in the online updates.
 
+Measured (seed 0, 2026-12-22; jaxvo/pretrained/README.md, "The loss at twice the networks'
+resolution"; `experiments/results/mini_batch8_wide_jitter_fullres_online/`):
+- pretrained with it: 61.0 min beside other jobs; validation on town_sunny 11 at step 2,000
+  t_err 11.31 %, r_err 26.90, depth abs rel 0.261 (the shipped run: 9.1, 10.4, 0.377). It did
+  not learn the turns: frozen on the 09s 65.37, 91.01, 70.76 %, meta online fog 09 26.47 %.
+  Not better.
+- the shipped weights with this loss at run time only (`--set` the three model fields): the
+  best rows yet on fog 09, fog 10 and photo 09 (9.44, 9.53, 7.04 %), and worse on all four
+  dusk sequences. The mean t_err over the 12 driving sequences is 16.50 %, against the shipped
+  rule's 13.17. Not shipped.
+
 Run:
     python experiments/vo_quality.py --config configs/mini_batch8_wide_jitter_fullres_online.py --seeds 0 --no-indoor
+    python experiments/online_rate.py --config configs/mini_batch8_wide_jitter_fullres_online.py --strides 1 \
+        --rates 0.1 --set model.height=64 --set model.width=192 --set model.input_downsample=2 \
+        --tag fullres_runtime --seq 09     # the shipped weights, the loss at 64x192 at run time
 """
 
 from pathlib import Path
