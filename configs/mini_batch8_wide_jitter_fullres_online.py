@@ -18,7 +18,7 @@ resolution"; `experiments/results/mini_batch8_wide_jitter_fullres_online/`):
   best rows yet on fog 09, fog 10 and photo 09 (9.44, 9.53, 7.04 %), and worse on all four
   dusk sequences. The mean t_err over the 12 driving sequences is 16.50 %, against the shipped
   rule's 13.17. Not shipped. At half the step (`--rates 0.05`) the mean is 13.36 % / 10.30
-  against 13.17 / 10.37, better on every fog and worse on every dusk sequence, and at most 0.7x
+  against 13.17 / 10.37, better on every fog and (in t_err) worse on every dusk sequence, and at most 0.7x
   frozen on 11 of 12 (shipped 9). It is the strongest candidate so far; not yet shipped.
 
 Run:
