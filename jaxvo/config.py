@@ -62,6 +62,11 @@ class ModelConfig:
     # network's resolution); the run-time cost is the loss at height x width.
     input_downsample: int = 1
 
+    @property
+    def network_size(self) -> tuple[int, int]:
+        """`(H, W)` the networks run at: `height x width` divided by `input_downsample`."""
+        return self.height // self.input_downsample, self.width // self.input_downsample
+
 
 @dataclasses.dataclass(frozen=True)
 class LossConfig:
@@ -350,7 +355,7 @@ def validate(cfg: Config) -> Config:
     need(isinstance(f, int) and f >= 1, "model.input_downsample", f, "an integer >= 1")
     need(m.height % f == 0 and m.width % f == 0, "model.input_downsample", f,
          f"a factor of model.height={m.height} and model.width={m.width}")
-    need(m.height // f >= 2 and m.width // f >= 2, "model.input_downsample", f,
+    need(min(m.network_size) >= 2, "model.input_downsample", f,
          "a factor that leaves the networks at least 2x2 px")
     need(m.window_len >= 2, "model.window_len", m.window_len, "at least 2 frames")
     for name in ("depth", "pose", "mask"):

@@ -159,11 +159,6 @@ PROGRAM_FIELDS = ("model.remat", "model.lstm_unroll")
 LOSS_SIZE_FIELDS = ("model.height", "model.width", "model.input_downsample")
 
 
-def network_size(m) -> tuple[int, int]:
-    """`(H, W)` the networks of `ModelConfig` `m` run at."""
-    return m.height // m.input_downsample, m.width // m.input_downsample
-
-
 def rebase(src, cfg: Config, dest) -> Path:
     """Writes the model file `src` again as `dest`, under a config that differs only in run-time settings.
 
@@ -171,8 +166,8 @@ def rebase(src, cfg: Config, dest) -> Path:
     its name and in `adapt.*`, in `meta.inner_lr` when the model was pretrained on the loss
     alone (`train.objective="naive"` never reads alpha), in `PROGRAM_FIELDS`, which change
     how the network is computed, not what, and in `LOSS_SIZE_FIELDS` where the networks' own
-    size (`network_size`) stays: then the record keeps `pretrained_size`, the height, width and
-    factor pretraining saw. Anything else would describe a pretraining the weights did not have.
+    size (`ModelConfig.network_size`) stays: then the record keeps `pretrained_size`, the
+    height, width and factor pretraining saw. Anything else would describe a pretraining the weights did not have.
 
     Raises:
         ValueError: naming `src` and the fields that differ but may not.
@@ -184,7 +179,7 @@ def rebase(src, cfg: Config, dest) -> Path:
     new_rec = {k: v for k, v in rec.items() if k not in ("step", "format_version")}  # save writes its own
     new_rec["config"] = to_dict(cfg)
     old_m, new_m = pre.cfg.model, cfg.model
-    if network_size(new_m) == network_size(old_m):
+    if new_m.network_size == old_m.network_size:
         run_time += LOSS_SIZE_FIELDS
         if (new_m.height, new_m.width) != (old_m.height, old_m.width):
             new_rec.setdefault("pretrained_size", {"height": old_m.height, "width": old_m.width,

@@ -62,7 +62,7 @@ def test_rebase_moves_the_loss_size_around_the_same_network_and_says_what_pretra
     big = dataclasses.replace(model.cfg, model=dataclasses.replace(m, height=2 * m.height, width=2 * m.width,
                                                                    input_downsample=2))
     back, back_rec = model_io.load_file(model_io.rebase(src, big, tmp_path / "big.npz"))
-    assert back.cfg == big and model_io.network_size(back.cfg.model) == (m.height, m.width)
+    assert back.cfg == big and back.cfg.model.network_size == (m.height, m.width)
     assert back_rec["pretrained_size"] == {"height": m.height, "width": m.width, "input_downsample": 1}
     # rebased again (back to the network's size, say), the file still names the pretraining's size
     _, again = model_io.load_file(model_io.rebase(tmp_path / "big.npz", model.cfg, tmp_path / "again.npz"))

@@ -87,7 +87,7 @@ def init_carry(cfg: ModelConfig, batch: int) -> dict:
     if not cfg.conv_lstm:
         return {}
     shapes = encoder_class(cfg.encoder).feature_shapes
-    h, w = cfg.height // cfg.input_downsample, cfg.width // cfg.input_downsample
+    h, w = cfg.network_size
     return {
         "depth": zeros_state(batch, *shapes(cfg.depth_channels, h, w)[-1]),
         "pose": zeros_state(batch, *shapes(cfg.pose_channels, h, w)[-1]),
