@@ -132,9 +132,6 @@ def test_meta_loss_value_is_hand_built_objective(f64_problem):
         np.testing.assert_allclose(float(loss), float(f), rtol=1e-12)
         chex.assert_trees_all_close(aux["adapted"], adapted, rtol=1e-10, atol=1e-14)
         chex.assert_trees_all_close(aux["inner"]["state"], mid_state, rtol=1e-10, atol=1e-14)
-        # every aux entry (inner loss, both windows' poses, depths, states, terms) as the unrolled program's
-        (_, aux_unrolled), _ = grads[True](params)
-        chex.assert_trees_all_close(aux, aux_unrolled, rtol=1e-9, atol=1e-12)
         # The data are such that using D_i for D_{i+1} or skipping the inner step changes f.
         assert abs(float(task_loss(adapted, mid_state, d_i, task)[0]) - float(f)) > 1e-6
         assert abs(float(task_loss(params, mid_state, d_next, task)[0]) - float(f)) > 1e-6
@@ -158,6 +155,9 @@ def test_first_order_gradient_is_outer_gradient_at_hand_built_adapted_parameters
         chex.assert_trees_all_close(g_scan, g_outer, rtol=1e-8, atol=1e-12)
         chex.assert_trees_all_close(aux["adapted"], adapted, rtol=1e-10, atol=1e-14)
         chex.assert_trees_all_close(aux["inner"]["state"], mid_state, rtol=1e-10, atol=1e-14)
+        # every aux entry (inner loss, both windows' poses, depths, states, terms) as the unrolled program's
+        (_, aux_unrolled), _ = grads[True](params)
+        chex.assert_trees_all_close(aux, aux_unrolled, rtol=1e-9, atol=1e-12)
 
 
 def test_exact_and_first_order_differ_for_a_nonlinear_model(f64_problem):
