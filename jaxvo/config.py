@@ -135,6 +135,12 @@ class TrainConfig:
     stride: int = 0
     checkpoint_every: int = 1000  # steps
     seed: int = 0
+    # Warm start: a model file (`.npz`) or run directory whose parameters and source statistics
+    # `F_s` a fresh run starts from, instead of the seed's initialisation (optimizer moments start
+    # at zero). Its networks must have the same parameter shapes; the resolution may differ (the
+    # convolutions and the pooled pose head do not depend on it), so a model pretrained at 32x96
+    # can be fine-tuned at 64x192. "" is off. A resumed run restores its checkpoint instead.
+    init: str = ""
     # Validation on a held-aside synthetic sequence (jaxvo/train/validate.py): every `val_every`
     # steps (0: off), `val_frames` frames of town_sunny sequence `val_seq` (not 00-10).
     val_every: int = 0

@@ -26,6 +26,9 @@ def register(subparsers) -> None:
                    help="source sequences (default 00-08; tiny: 00,01)")
     p.add_argument("--out", default=None, metavar="RUN_DIR", help="run directory (default: runs/CONFIG_NAME)")
     p.add_argument("--steps", type=int, default=None, metavar="N", help="total steps (overrides train.steps)")
+    p.add_argument("--init", default=None, metavar="FILE.npz|RUN_DIR",
+                   help="start a fresh run from this model's weights (train.init; e.g. fine-tune the "
+                   "shipped model at another resolution)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="key=value",
                    help="config override, e.g. --set train.objective=naive (repeatable)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -39,6 +42,7 @@ def run(args: argparse.Namespace) -> int:
 
     cfg = load_config(args.config)
     overrides = list(args.overrides) + ([f"train.steps={args.steps}"] if args.steps is not None else [])
+    overrides += [f"train.init={args.init}"] if args.init is not None else []
     cfg = override(cfg, overrides)
     if cfg.train.steps < 0:
         raise ValueError(f"--steps {cfg.train.steps}: must be >= 0")

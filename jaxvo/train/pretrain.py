@@ -42,7 +42,7 @@ from jaxvo.train.state import TrainState
 def step_config(cfg: Config) -> Config:
     """`cfg` without the loop-only fields, so runs differing only in those share one compile."""
     augmentation = {f.name: 0.0 for f in dataclasses.fields(cfg.train) if f.name.startswith("aug_")}  # host-side
-    train = dataclasses.replace(cfg.train, steps=0, checkpoint_every=0, seed=0, val_every=0, val_seq="", val_frames=0,
+    train = dataclasses.replace(cfg.train, steps=0, checkpoint_every=0, seed=0, init="", val_every=0, val_seq="", val_frames=0,
                                 **augmentation)
     return dataclasses.replace(cfg, train=train, adapt=type(cfg.adapt)(), data=type(cfg.data)(), name="")
 
@@ -201,7 +201,10 @@ def pretrain(cfg: Config, run_dir, *, data_root=None, seqs=None, progress: bool 
         if mngr.latest_step() is not None:
             state = checkpoint.restore(mngr, target, sharding=parallel.replicated(mesh))
         else:
-            state = parallel.replicate(state_lib.create(cfg)[1], mesh)
+            state = state_lib.create(cfg)[1]
+            if cfg.train.init:
+                state = state_lib.warm_start(state, cfg.train.init)
+            state = parallel.replicate(state, mesh)
         start, total = int(state.step), cfg.train.steps
         if start >= total:
             return state

@@ -7,6 +7,7 @@ arrays), so it is donated to the jitted step, sharded by `train.parallel`, and s
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any, NamedTuple
 
 import jax
@@ -60,3 +61,40 @@ def abstract(cfg: Config) -> tuple[Any, TrainState]:
 
     shapes = jax.eval_shape(build)
     return graphdefs[0], shapes
+
+
+def warm_start(state: TrainState, path) -> TrainState:
+    """`state` with the parameters and source statistics of the model at `path` (`train.init`).
+
+    Args:
+        state: a fresh state (`create`); its optimizer moments, step and key are kept.
+        path: a model file (`.npz`) or run directory (`jaxvo.model_io.load`).
+
+    Raises:
+        FileNotFoundError: `path` does not exist.
+        ValueError: the model's parameters or statistics do not fit `state` (names the first key
+            that is missing, extra or of another shape).
+    """
+    from jaxvo import model_io
+
+    if not Path(path).exists():
+        raise FileNotFoundError(f"train.init={path}: no such model file or run directory")
+    model = model_io.load(path)
+    return state._replace(params=_fitted(model.params, state.params, path, "params"),
+                          source_stats=_fitted(model.source_stats, state.source_stats, path, "source_stats"))
+
+
+def _fitted(loaded, target, path, what: str):
+    """`loaded` as arrays of `target`'s dtypes, after checking it has `target`'s keys and shapes."""
+    got = dict(jax.tree_util.tree_flatten_with_path(loaded)[0])
+    want = dict(jax.tree_util.tree_flatten_with_path(target)[0])
+    for key in want.keys() | got.keys():
+        name = f"{what}{jax.tree_util.keystr(key)}"
+        if key not in got:
+            raise ValueError(f"train.init={path}: the model has no {name}; this config's networks need it")
+        if key not in want:
+            raise ValueError(f"train.init={path}: the model's {name} is not in this config's networks")
+        if got[key].shape != want[key].shape:
+            raise ValueError(f"train.init={path}: {name} has shape {got[key].shape}, this config's networks "
+                             f"expect {want[key].shape} (only the resolution may differ)")
+    return jax.tree.map(lambda a, b: jnp.asarray(a, b.dtype), loaded, target)

@@ -246,3 +246,44 @@ def test_epipolar_run_trains_on_matched_batches_and_resumes_exactly(tmp_path):
     chex.assert_trees_all_close(jax.device_get(a.params), jax.device_get(b.params), rtol=1e-4, atol=1e-6)
     la = [r["loss"] for r in _rows(tmp_path / "a")]
     assert la == [r["loss"] for r in _rows(tmp_path / "b")] and np.all(np.isfinite(la))
+
+
+def test_warm_start_takes_the_models_weights_and_then_resumes_from_its_own_checkpoint(runs, step, tmp_path,
+                                                                                      capsys):
+    """`train.init`: a fresh run starts from the 30-step run's parameters and `F_s` (with fresh
+    optimizer moments), so its first loss is that of the trained model, not of the seed's; the
+    record keeps the field, and a resumed warm-started run restores its own checkpoint."""
+    warm = pretrain.pretrain(_cfg(0, [f"train.init={runs['full']}"]), tmp_path / "zero", progress=False, step=step)
+    final = runs["final"]
+    chex.assert_trees_all_close(jax.device_get(warm.params), final.params)
+    chex.assert_trees_all_close(jax.device_get(warm.source_stats), final.source_stats)
+    assert int(warm.step) == 0
+    assert all(not np.any(m) for m in jax.tree.leaves(jax.device_get(warm.opt_state)) if np.ndim(m) > 0)
+
+    extra = [f"train.init={runs['full']}"]
+    a = pretrain.pretrain(_cfg(4, extra), tmp_path / "a", progress=False, step=step)
+    pretrain.pretrain(_cfg(2, extra), tmp_path / "b", progress=False, step=step)
+    b = pretrain.pretrain(_cfg(4, extra), tmp_path / "b", progress=False, step=step)
+    chex.assert_trees_all_close(jax.device_get(a.params), jax.device_get(b.params), rtol=1e-4, atol=1e-6)
+    fresh, warmed = _rows(runs["full"]), _rows(tmp_path / "a")
+    assert warmed[0]["loss"] < 0.9 * fresh[0]["loss"], (warmed[0], fresh[0])
+    assert json.loads((tmp_path / "a" / "config.json").read_text())["config"]["train"]["init"] == str(runs["full"])
+    # Through the CLI, `--init` is `train.init`.
+    code = cli.main(["pretrain", "--config", "tiny", *sum([["--set", s] for s in SET], []), "--steps", "0",
+                     "--init", str(runs["full"]), "--out", str(tmp_path / "cli"), "--no-progress"])
+    assert code == 0, capsys.readouterr().err
+    assert json.loads((tmp_path / "cli" / "config.json").read_text())["config"]["train"]["init"] == str(runs["full"])
+
+
+def test_warm_start_at_another_resolution_and_its_errors(runs, tmp_path):
+    """The weights do not depend on the resolution, so the 32x96 run warm-starts a 64x192
+    state; a network of other channels is an error naming the parameter, a missing path names
+    the field."""
+    cfg = _cfg(0, ["model.height=64", "model.width=192"])
+    state = state_lib.warm_start(state_lib.create(cfg)[1], runs["full"])
+    chex.assert_trees_all_close(state.params, runs["final"].params)
+    other = _cfg(0, ["model.pose_channels=(4,8,32)"])
+    with pytest.raises(ValueError, match=r"train\.init=.*params.*shape.*expect"):
+        state_lib.warm_start(state_lib.create(other)[1], runs["full"])
+    with pytest.raises(FileNotFoundError, match=r"train\.init=.*nowhere.*no such"):
+        state_lib.warm_start(state_lib.create(cfg)[1], tmp_path / "nowhere")

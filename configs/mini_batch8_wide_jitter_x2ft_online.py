@@ -1,0 +1,34 @@
+"""The `mini_batch8_wide_jitter_x2ft_online` config: the shipped model fine-tuned at twice its
+resolution, 64x192 (issue 12).
+
+Pretrained from scratch at 64x208 the shipped recipe did not learn the turns in 2,000 steps
+(`configs/mini64_batch8_wide_jitter_online.py`: frozen 69-76 % on the 09s). The shipped 32x96
+model has learnt them, and its weights do not depend on the resolution (the convolutions, and
+the pose head after its global average), so this config starts from it (`train.init`, a warm
+start: the shipped parameters and `F_s`, fresh Adam moments) and trains 1,000 more steps on the
+source domain rendered at 64x192, where one pixel is half a degree of rotation: a coarse-to-fine
+schedule. The rate is half the shipped recipe's, 5e-4, halved at step 500. The run-time step is
+half the shipped one, `adapt.lr = meta.inner_lr = 0.05`, as at twice the resolution a pose moves
+each pixel twice as far (the loss at 64x192 around the 32x96 networks wanted it so:
+`configs/mini_batch8_wide_jitter_fullres_lr05_online.py`).
+
+Run (from the repository root: `train.init` is a path relative to it):
+    jaxvo pretrain --config configs/mini_batch8_wide_jitter_x2ft_online.py \\
+        --out experiments/runs/mini_batch8_wide_jitter_x2ft_online/meta-s0
+    python experiments/online_rate.py --config configs/mini_batch8_wide_jitter_x2ft_online.py --strides 1 \\
+        --rates 0.05 --ckpt experiments/runs/mini_batch8_wide_jitter_x2ft_online/meta-s0 --seq 09
+"""
+
+from pathlib import Path
+
+from jaxvo import config
+
+SHIPPED = "jaxvo/pretrained/mini_batch8_wide_jitter_online-town_sunny.npz"
+
+
+def get_config() -> config.Config:
+    return config.variant(Path(__file__).with_name("mini_batch8_wide_jitter_online.py"),
+                          "mini_batch8_wide_jitter_x2ft_online",
+                          ["model.height=64", "model.width=192", f"train.init={SHIPPED}", "train.steps=1000",
+                           "train.lr=0.0005", "train.lr_halve_every=500", "train.val_every=250",
+                           "train.checkpoint_every=250", "adapt.lr=0.05", "meta.inner_lr=0.05"])
