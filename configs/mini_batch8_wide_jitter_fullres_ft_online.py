@@ -11,7 +11,7 @@ loss on the source domain rendered at 64x192, at half the recipe's rate (5e-4, h
 500), so that pretraining and the online updates see the same loss. Run-time step as the
 candidate: `adapt.lr = meta.inner_lr = 0.05`.
 
-Run (from the repository root: `train.init` is a path relative to it):
+Run (`train.init` names the shipped file as `pretrained:NAME`, found in the installed package):
     jaxvo pretrain --config configs/mini_batch8_wide_jitter_fullres_ft_online.py \\
         --out experiments/runs/mini_batch8_wide_jitter_fullres_ft_online/meta-s0
     python experiments/online_rate.py --config configs/mini_batch8_wide_jitter_fullres_ft_online.py --strides 1 \\
@@ -22,7 +22,7 @@ from pathlib import Path
 
 from jaxvo import config
 
-SHIPPED = "jaxvo/pretrained/mini_batch8_wide_jitter_online-town_sunny.npz"
+SHIPPED = "pretrained:mini_batch8_wide_jitter_online-town_sunny.npz"
 
 
 def get_config() -> config.Config:

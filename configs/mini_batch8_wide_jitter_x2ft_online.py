@@ -12,7 +12,7 @@ half the shipped one, `adapt.lr = meta.inner_lr = 0.05`, as at twice the resolut
 each pixel twice as far (the loss at 64x192 around the 32x96 networks wanted it so:
 `configs/mini_batch8_wide_jitter_fullres_lr05_online.py`).
 
-Run (from the repository root: `train.init` is a path relative to it):
+Run (`train.init` names the shipped file as `pretrained:NAME`, found in the installed package):
     jaxvo pretrain --config configs/mini_batch8_wide_jitter_x2ft_online.py \\
         --out experiments/runs/mini_batch8_wide_jitter_x2ft_online/meta-s0
     python experiments/online_rate.py --config configs/mini_batch8_wide_jitter_x2ft_online.py --strides 1 \\
@@ -23,7 +23,7 @@ from pathlib import Path
 
 from jaxvo import config
 
-SHIPPED = "jaxvo/pretrained/mini_batch8_wide_jitter_online-town_sunny.npz"
+SHIPPED = "pretrained:mini_batch8_wide_jitter_online-town_sunny.npz"
 
 
 def get_config() -> config.Config:

@@ -5,6 +5,8 @@ A model comes from one of two places, and `load` reads both:
     RUN_DIR/                   a `jaxvo pretrain` run: Orbax steps `RUN_DIR/<step>/{state,config}`
                                (train/checkpoint.py); only params, source_stats and step are read
     FILE.npz                   one file written by `save` (what `jaxvo demo` ships)
+    pretrained:NAME.npz        the file NAME.npz shipped in the package (`jaxvo/pretrained/`),
+                               wherever jaxvo is installed and whatever the working directory
 
 The `.npz` file holds
 
@@ -41,6 +43,7 @@ from jaxvo.config import AdaptConfig, Config, from_dict, to_dict
 from jaxvo.nets import model
 
 RECORD = "__record__"
+PRETRAINED = "pretrained:"  # prefix of a file shipped in jaxvo/pretrained/
 FORMAT_VERSION = 1  # bump when a change makes files unreadable by older jaxvo
 _UNREADABLE = (ValueError, OSError, EOFError, KeyError, zipfile.BadZipFile, zlib.error)
 
@@ -76,13 +79,33 @@ def abstract(cfg: Config) -> tuple[Any, dict, dict]:
     return graphdefs[0], params, stats
 
 
+def resolve(path) -> Path:
+    """The path of a model: `pretrained:NAME` is the package's `jaxvo/pretrained/NAME`; any
+    other path is itself.
+
+    Raises:
+        FileNotFoundError: `pretrained:NAME` names no file shipped in the package (lists them).
+    """
+    text = str(path)
+    if not text.startswith(PRETRAINED):
+        return Path(path)
+    from importlib import resources
+
+    folder = Path(str(resources.files("jaxvo") / "pretrained"))
+    found = folder / text[len(PRETRAINED):]
+    if not found.is_file():
+        shipped = ", ".join(sorted(f"{PRETRAINED}{f.name}" for f in folder.glob("*.npz")))
+        raise FileNotFoundError(f"{text}: no such model shipped in {folder} (shipped: {shipped})")
+    return found
+
+
 def load(path, *, step: int | None = None, sharding=None) -> Pretrained:
     """Loads a model from a run directory (latest or the given step) or a `.npz` file.
 
     Args:
         path: a run directory written by `jaxvo pretrain`, or a file written by `save` (then
             `step` is ignored; any file is read as one, so a damaged or misnamed file gets the
-            model file's errors).
+            model file's errors), or `pretrained:NAME.npz` (`resolve`).
         step: checkpoint step of a run directory; None for the latest.
         sharding: sharding of the restored arrays (default: the first device).
 
@@ -90,7 +113,7 @@ def load(path, *, step: int | None = None, sharding=None) -> Pretrained:
         FileNotFoundError: the directory, file or checkpoints do not exist.
         ValueError: the config cannot be read by this jaxvo or does not match the arrays.
     """
-    path = Path(path)
+    path = resolve(path)
     if path.suffix == ".npz" or path.is_file():  # a file is never a run directory
         return load_file(path)[0]
     if not path.is_dir():

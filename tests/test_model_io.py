@@ -159,3 +159,16 @@ def test_shipped_model_is_the_current_format_and_loads(pre):
     rec = json.loads(_arrays(SHIPPED)[model_io.RECORD].tobytes().decode())
     assert rec["format_version"] == model_io.FORMAT_VERSION
     assert pre[0].cfg.name == "mini_batch8_wide_jitter_online" and pre[0].cfg.loss.lambda_r == 1e-3  # loaded by the fixture
+
+
+def test_a_shipped_model_is_found_by_name_from_any_working_directory(tmp_path, monkeypatch):
+    """`pretrained:NAME` is the package's file, wherever the process runs (a warm start's
+    `train.init` names the shipped model this way); a name not shipped lists the shipped ones."""
+    monkeypatch.chdir(tmp_path)
+    assert model_io.resolve(f"pretrained:{SHIPPED.name}") == SHIPPED
+    assert model_io.resolve("runs/x") == model_io.Path("runs/x")
+    by_name, by_path = model_io.load(f"pretrained:{SHIPPED.name}"), model_io.load(SHIPPED)
+    assert by_name.cfg == by_path.cfg and by_name.step == by_path.step
+    np.testing.assert_array_equal(jax.tree.leaves(by_name.params)[0], jax.tree.leaves(by_path.params)[0])
+    with pytest.raises(FileNotFoundError, match=rf"pretrained:nope\.npz: no such model shipped .*{SHIPPED.name}"):
+        model_io.load("pretrained:nope.npz")

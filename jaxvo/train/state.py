@@ -7,7 +7,6 @@ arrays), so it is donated to the jitted step, sharded by `train.parallel`, and s
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any, NamedTuple
 
 import jax
@@ -68,7 +67,7 @@ def warm_start(state: TrainState, path) -> TrainState:
 
     Args:
         state: a fresh state (`create`); its optimizer moments, step and key are kept.
-        path: a model file (`.npz`) or run directory (`jaxvo.model_io.load`).
+        path: a model file (`.npz`), run directory or `pretrained:NAME.npz` (`jaxvo.model_io.load`).
 
     Raises:
         FileNotFoundError: `path` does not exist.
@@ -77,7 +76,7 @@ def warm_start(state: TrainState, path) -> TrainState:
     """
     from jaxvo import model_io
 
-    if not Path(path).exists():
+    if not model_io.resolve(path).exists():
         raise FileNotFoundError(f"train.init={path}: no such model file or run directory")
     model = model_io.load(path)
     return state._replace(params=_fitted(model.params, state.params, path, "params"),
