@@ -40,11 +40,23 @@ def shipped_config():
 
 
 def _pretrain_here(cfg, out: Path, progress: bool) -> Path:
-    """Pretrains `cfg` on its `data` from scratch into `out/pretrain`."""
-    from jaxvo.train.pretrain import pretrain
+    """Pretrains `cfg` on its `data` from scratch into `out/pretrain`.
 
+    A recipe that starts from another model (`train.init`, a fine-tune) is pretrained from
+    scratch too: first the recipe of the model it starts from, read from that model's record,
+    into `out/init/pretrain` (and so on down the chain), then `cfg` starting from that run.
+    """
+    from jaxvo import model_io
+    from jaxvo.config import override
+    from jaxvo.train import pretrain
+
+    if cfg.train.init:
+        base = model_io.load(cfg.train.init).cfg
+        print(f"      {cfg.name} starts from {cfg.train.init}: pretraining its recipe ({base.name}) first, "
+              f"{base.train.steps} steps")
+        cfg = override(cfg, [f"train.init={_pretrain_here(base, out / 'init', progress)}"])
     run = out / "pretrain"
-    pretrain(cfg, run, progress=progress)
+    pretrain.pretrain(cfg, run, progress=progress)
     return run
 
 

@@ -102,3 +102,31 @@ def test_demo_rejects_conflicting_flags(capsys):
     assert cli.main(["demo", "--pretrain", "--ckpt", "x.npz"]) == 2
     assert "--ckpt and --pretrain" in capsys.readouterr().err
     assert cli.main(["demo", "--target", "room_handheld"]) == 2
+
+
+def test_demo_pretrain_of_a_fine_tune_first_pretrains_the_model_it_starts_from(tmp_path, monkeypatch):
+    """A shipped recipe that warm-starts from another model (`train.init`) is pretrained from
+    scratch as a chain: that model's own recipe, read from its record, into `OUT/init/pretrain`,
+    then the fine-tune starting from that run (not from the shipped weights)."""
+    from jaxvo.run import demo
+    from jaxvo.train import pretrain
+
+    base = micro_model(tmp_path / "base.npz")
+    fine_tune = config.override(MICRO, [f"train.init={base}", "model.height=32", "model.width=64"])
+    monkeypatch.setattr(demo, "shipped_config", lambda: fine_tune)
+    seen = []
+
+    def stop(cfg, run, progress):
+        seen.append((cfg, run))
+        if len(seen) == 2:
+            raise KeyboardInterrupt  # the demo stops here: nothing is trained
+
+    monkeypatch.setattr(pretrain, "pretrain", stop)
+    try:
+        cli.main(["demo", "--pretrain", "--out", str(tmp_path / "demo"), "--no-progress"])
+    except KeyboardInterrupt:
+        pass
+    (first, first_run), (second, second_run) = seen
+    assert first == MICRO and first_run == tmp_path / "demo" / "init" / "pretrain"
+    assert second == config.override(fine_tune, [f"train.init={first_run}"])
+    assert second_run == tmp_path / "demo" / "pretrain"
