@@ -10,14 +10,17 @@ from jaxvo import model_io, records
 from jaxvo.run.demo import shipped_model
 
 SHIPPED = shipped_model()
+# The 32x96 model the shipped one was fine-tuned from (jaxvo/pretrained/README.md), shipped too:
+# the rebase tests below read its config, so they stay what they test whatever is shipped.
+BASE = "pretrained:mini_batch8_wide_jitter_online-town_sunny.npz"
 
 
 @pytest.fixture(scope="module")
 def pre():
-    """A model and its record. The shipped model's weights (the tiny network), relabelled step 7:
-    their values do not matter here, and initialising a network eagerly takes a minute on a
-    loaded 2-core machine."""
-    shipped = model_io.load(SHIPPED)
+    """A model and its record: the shipped 32x96 base model's weights, relabelled step 7: their
+    values do not matter here, and initialising a network eagerly takes a minute on a loaded
+    2-core machine."""
+    shipped = model_io.load(BASE)
     return shipped._replace(step=7), records.record(shipped.cfg, {"root": "r"})
 
 
@@ -155,9 +158,11 @@ def test_format_version_newer_is_refused_and_files_without_one_still_load(pre, t
         model_io.load_file(tmp_path / "json.npz")
 
 
-def test_shipped_model_is_the_current_format_and_loads(pre):
-    rec = json.loads(_arrays(SHIPPED)[model_io.RECORD].tobytes().decode())
-    assert rec["format_version"] == model_io.FORMAT_VERSION
+def test_shipped_models_are_the_current_format_and_load(pre):
+    for path in (SHIPPED, model_io.resolve(BASE)):
+        rec = json.loads(_arrays(path)[model_io.RECORD].tobytes().decode())
+        assert rec["format_version"] == model_io.FORMAT_VERSION
+    assert model_io.load(SHIPPED).cfg.train.init == BASE
     assert pre[0].cfg.name == "mini_batch8_wide_jitter_online" and pre[0].cfg.loss.lambda_r == 1e-3  # loaded by the fixture
 
 

@@ -22,13 +22,14 @@ SHIPPED = shipped_model()
 
 @pytest.fixture(scope="module")
 def pre():
-    """The shipped model (the `mini` config: 32x96, N = 3)."""
+    """The shipped model (N = 3; its images are `height x width`, its networks may run smaller:
+    `model.input_downsample`)."""
     return model_io.load(SHIPPED)
 
 
 @pytest.fixture(scope="module")
 def frames_dir(tmp_path_factory):
-    """Five rendered town_fog frames at 40x120 (not the model's 32x96)."""
+    """Five rendered town_fog frames at 40x120 (not the model's size)."""
     root = tmp_path_factory.mktemp("synth")
     return synth.write_sequence("town_fog", root, "09", frames=5, size=(40, 120), seed=2, workers=1) / "image_2"
 
@@ -43,7 +44,8 @@ def _window(pre, images, state=None):
     size = (pre.cfg.model.height, pre.cfg.model.width)
     state = state or initial_state(pre.source_stats, pre.cfg, 1)
     x = np.stack([resize_image(i, size) for i in images])[None]
-    disp, state = predict.window_step(pre.params, state, x, graphdef=pre.graphdef)
+    disp, state = predict.window_step(pre.params, state, x, graphdef=pre.graphdef,
+                                      downsample=pre.cfg.model.input_downsample)
     return np.asarray(disp), state
 
 
@@ -52,7 +54,7 @@ def test_one_disparity_per_image_positive_and_finite(pre, frames, count):
     out = list(predict.predict_disparity(pre, frames[:count]))
     assert len(out) == count
     for d in out:
-        assert d.shape == (32, 96) and d.dtype == np.float32
+        assert d.shape == (pre.cfg.model.height, pre.cfg.model.width) and d.dtype == np.float32
         assert np.isfinite(d).all() and (d > 0).all()
 
 
@@ -89,11 +91,11 @@ def test_colorize_is_rgb_uint8():
     assert c.shape == (12, 16, 3) and c.dtype == np.uint8 and c.min() < 30 and c.max() > 200
 
 
-def test_cli_directory_writes_depth_and_colour_at_the_image_size(frames_dir, tmp_path, capsys):
+def test_cli_directory_writes_depth_and_colour_at_the_image_size(pre, frames_dir, tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["depth", "--image", str(frames_dir), "--ckpt", str(SHIPPED), "--out", str(out), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
-    assert summary["images"] == 5 and summary["window_len"] == 3 and summary["model_size"] == [32, 96]
+    assert summary["images"] == 5 and summary["window_len"] == 3 and summary["model_size"] == [pre.cfg.model.height, pre.cfg.model.width]
     for i in range(5):
         d = np.load(out / f"{i:06d}.npy")
         assert d.shape == (40, 120) and d.dtype == np.float32
@@ -102,11 +104,11 @@ def test_cli_directory_writes_depth_and_colour_at_the_image_size(frames_dir, tmp
         assert c.shape == (40, 120, 3) and c.dtype == np.uint8
 
 
-def test_cli_single_image_then_eval_reads_its_output(frames_dir, tmp_path, capsys):
+def test_cli_single_image_then_eval_reads_its_output(pre, frames_dir, tmp_path, capsys):
     out = tmp_path / "out"
     img = frames_dir / "000002.png"
     assert main(["depth", "--image", str(img), "--ckpt", str(SHIPPED), "--out", str(out)]) == 0
-    assert "1 image(s) at 32x96" in capsys.readouterr().out
+    assert f"1 image(s) at {pre.cfg.model.height}x{pre.cfg.model.width}" in capsys.readouterr().out
     assert sorted(p.name for p in out.iterdir()) == ["000002.npy", "000002_disp.png"]
     gt = tmp_path / "gt"
     gt.mkdir()

@@ -14,6 +14,8 @@ from jaxvo import cli, config, model_io, records
 from jaxvo.nets import model
 from jaxvo.run.demo import shipped_model
 
+BASE = "pretrained:mini_batch8_wide_jitter_online-town_sunny.npz"  # the model the shipped one starts from
+
 # The micro network of tests/adapt/test_online.py (every part, 2-channel layers at 16x32, one
 # loss scale), so that its compiled steps are shared through the suite's XLA cache, with the
 # shipped model's first-order meta-gradient (the exact one is tested in tests/adapt and tests/meta).
@@ -32,13 +34,30 @@ def micro_model(path: Path) -> Path:
     return model_io.save(path, model_io.Pretrained(MICRO, graphdef, params, stats, 0), records.record(MICRO))
 
 
-def test_shipped_model_is_the_wide_jitter_recipe_with_its_run_time_rate():
-    """The shipped file is `configs/mini_batch8_wide_jitter_online.py`, trained to its end
-    (jaxvo/pretrained/README.md): the wide-PoseNet, jitter recipe adapting at lr = alpha = 0.1 on
-    sliding windows (stride 1)."""
+def test_shipped_model_is_the_base_fine_tuned_with_the_loss_at_twice_its_resolution():
+    """The shipped file is `configs/mini_batch8_wide_jitter_fullres_ft_online.py` trained to its
+    end (jaxvo/pretrained/README.md): the base model's 32x96 networks, warm-started from `BASE`
+    and trained 1,000 more steps with the loss at 64x192 (`model.input_downsample = 2`), adapting
+    at lr = alpha = 0.05 on sliding windows."""
     from jaxvo.config import load_config
 
     pre = model_io.load(shipped_model())
+    recipe = load_config(str(Path(__file__).parents[2] / "configs" / "mini_batch8_wide_jitter_fullres_ft_online.py"))
+    assert pre.cfg == recipe and pre.step == recipe.train.steps == 1000
+    assert pre.cfg.train.init == BASE and model_io.load(BASE).cfg.name == "mini_batch8_wide_jitter_online"
+    m = pre.cfg.model
+    assert (m.height, m.width, m.input_downsample, m.network_size, m.window_len) == (64, 192, 2, (32, 96), 3)
+    assert pre.cfg.adapt.lr == pre.cfg.meta.inner_lr == 0.05 and pre.cfg.adapt.stride == 1
+    assert pre.cfg.adapt.optimizer == "sgd" and pre.cfg.train.objective == "naive"
+
+
+def test_the_base_model_is_the_wide_jitter_recipe_with_its_run_time_rate():
+    """The shipped model's base, shipped too (`BASE`), is `configs/mini_batch8_wide_jitter_online.py`,
+    trained to its end (jaxvo/pretrained/README.md): the wide-PoseNet, jitter recipe adapting at
+    lr = alpha = 0.1 on sliding windows (stride 1). It was the shipped model until 2026-12-22."""
+    from jaxvo.config import load_config
+
+    pre = model_io.load(BASE)
     assert pre.cfg.name == "mini_batch8_wide_jitter_online" and pre.step == pre.cfg.train.steps == 2000
     recipe = load_config(str(Path(__file__).parents[2] / "configs" / "mini_batch8_wide_jitter_online.py"))
     # The file was pretrained, and is measured, with the ConvLSTM's scan as a while loop; the
@@ -80,22 +99,27 @@ def test_demo_runs_the_three_modes(tmp_path, monkeypatch, capsys):
 
 
 def test_demo_pretrain_trains_the_shipped_config(tmp_path, monkeypatch):
-    """`jaxvo demo --pretrain` pretrains the shipped model's own recipe (config, data, steps) from scratch."""
+    """`jaxvo demo --pretrain` pretrains the shipped model's own recipe (config, data, steps) from
+    scratch: first its base's recipe, then the fine-tune from that run."""
+    from jaxvo.config import override
     from jaxvo.train import pretrain
 
     seen = []
 
     def stop(cfg, run, progress):
         seen.append((cfg, run))
-        raise KeyboardInterrupt  # the demo stops here: nothing is trained
+        if len(seen) == 2:
+            raise KeyboardInterrupt  # the demo stops here: nothing is trained
 
     monkeypatch.setattr(pretrain, "pretrain", stop)
     try:
         cli.main(["demo", "--pretrain", "--out", str(tmp_path), "--no-progress"])
     except KeyboardInterrupt:
         pass
-    (cfg, run), = seen
-    assert cfg == model_io.load(shipped_model()).cfg and run == tmp_path / "pretrain"
+    (base, base_run), (cfg, run) = seen
+    assert base == model_io.load(BASE).cfg and base_run == tmp_path / "init" / "pretrain"
+    assert cfg == override(model_io.load(shipped_model()).cfg, [f"train.init={base_run}"])
+    assert run == tmp_path / "pretrain"
 
 
 def test_demo_rejects_conflicting_flags(capsys):
