@@ -9,6 +9,10 @@ sigma 3/255, exposure drift), at run time alone and fine-tuned alike
 closes that gap. One seed, measured on the 10s and 13s, the dusk sequences where the fine-tune
 lost most.
 
+Measured (2026-12-22, meta online at 0.05, t_err % / r_err, the shipped fine-tune in brackets):
+dusk 10 28.20 / 22.34 (25.20 / 18.85), dusk 13 20.02 / 12.72 (26.27 / 22.82), fog 13 31.95 /
+24.94 (14.48 / 11.38); the other three within a point. No gain; not shipped.
+
     jaxvo pretrain --config configs/mini_batch8_wide_jitter_fullres_ft_dusk_online.py \\
         --out experiments/runs/mini_batch8_wide_jitter_fullres_ft_dusk_online/meta-s0
     python experiments/online_rate.py --config configs/mini_batch8_wide_jitter_fullres_ft_dusk_online.py \\
