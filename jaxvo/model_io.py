@@ -240,25 +240,43 @@ def load_file(path) -> tuple[Pretrained, dict]:
     except ValueError as e:
         raise ValueError(f"{path}: its config does not build a network ({e})") from None
 
+    params, stats = _fit(arrays, (params_shape, stats_shape), str(path))
+    return Pretrained(cfg, graphdef, params, stats, int(rec.get("step", 0))), rec
+
+
+def refit(pre: Pretrained, shapes, where: str) -> tuple[dict, dict]:
+    """`pre`'s parameters and `F_s` as the arrays of `shapes` `(params, source_stats)` (another
+    config's network, e.g. at another resolution), checked as `load_file` checks a file's arrays.
+
+    Raises:
+        ValueError: naming `where` and the first array that is missing, misshapen or extra.
+    """
+    return _fit({**_flat("params", pre.params), **_flat("source_stats", pre.source_stats)}, shapes, where)
+
+
+def _fit(arrays: dict[str, np.ndarray], shapes, where: str) -> tuple[dict, dict]:
+    """`(params, source_stats)` from `arrays` keyed as `save` writes them, with the structure,
+    shapes and dtypes of `shapes` `(params, source_stats)`; ValueError naming `where` otherwise."""
+    arrays = dict(arrays)
+
     def rebuild(prefix: str, tree):
         leaves, treedef = jax.tree_util.tree_flatten_with_path(tree)
         out = []
         for p, spec in leaves:
             key = f"{prefix}/{jax.tree_util.keystr(p)}"
             if key not in arrays:
-                raise ValueError(f"{path}: missing array {key!r} for the config's network")
+                raise ValueError(f"{where}: missing array {key!r} for the config's network")
             a = arrays.pop(key)
             if a.shape != spec.shape:
-                raise ValueError(f"{path}: {key!r} has shape {a.shape}, the config's network expects {spec.shape} "
+                raise ValueError(f"{where}: {key!r} has shape {a.shape}, the config's network expects {spec.shape} "
                                  "(arrays from another config?)")
             out.append(jnp.asarray(a, spec.dtype))
         return jax.tree_util.tree_unflatten(treedef, out)
 
-    params = rebuild("params", params_shape)
-    stats = rebuild("source_stats", stats_shape)
+    params, stats = rebuild("params", shapes[0]), rebuild("source_stats", shapes[1])
     if arrays:
-        raise ValueError(f"{path}: arrays the config's network does not have: {', '.join(sorted(arrays)[:5])}")
-    return Pretrained(cfg, graphdef, params, stats, int(rec.get("step", 0))), rec
+        raise ValueError(f"{where}: arrays the config's network does not have: {', '.join(sorted(arrays)[:5])}")
+    return params, stats
 
 
 def _read_record(path: Path, raw: np.ndarray):

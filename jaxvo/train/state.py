@@ -71,29 +71,12 @@ def warm_start(state: TrainState, path) -> TrainState:
 
     Raises:
         FileNotFoundError: `path` does not exist.
-        ValueError: the model's parameters or statistics do not fit `state` (names the first key
-            that is missing, extra or of another shape).
+        ValueError: the model's parameters or statistics do not fit `state` (`model_io.refit`:
+            names the first array that is missing, extra or of another shape).
     """
     from jaxvo import model_io
 
     if not model_io.resolve(path).exists():
         raise FileNotFoundError(f"train.init={path}: no such model file or run directory")
-    model = model_io.load(path)
-    return state._replace(params=_fitted(model.params, state.params, path, "params"),
-                          source_stats=_fitted(model.source_stats, state.source_stats, path, "source_stats"))
-
-
-def _fitted(loaded, target, path, what: str):
-    """`loaded` as arrays of `target`'s dtypes, after checking it has `target`'s keys and shapes."""
-    got = dict(jax.tree_util.tree_flatten_with_path(loaded)[0])
-    want = dict(jax.tree_util.tree_flatten_with_path(target)[0])
-    for key in want.keys() | got.keys():
-        name = f"{what}{jax.tree_util.keystr(key)}"
-        if key not in got:
-            raise ValueError(f"train.init={path}: the model has no {name}; this config's networks need it")
-        if key not in want:
-            raise ValueError(f"train.init={path}: the model's {name} is not in this config's networks")
-        if got[key].shape != want[key].shape:
-            raise ValueError(f"train.init={path}: {name} has shape {got[key].shape}, this config's networks "
-                             f"expect {want[key].shape} (only the resolution may differ)")
-    return jax.tree.map(lambda a, b: jnp.asarray(a, b.dtype), loaded, target)
+    params, stats = model_io.refit(model_io.load(path), (state.params, state.source_stats), f"train.init={path}")
+    return state._replace(params=params, source_stats=stats)
