@@ -22,11 +22,11 @@ from pathlib import Path
 
 from jaxvo import config
 
-SHIPPED = "pretrained:mini_batch8_wide_jitter_online-town_sunny.npz"
+BASE = "pretrained:mini_batch8_wide_jitter_online-town_sunny.npz"  # the 32x96 model shipped until 2026-12-22
 
 
 def get_config() -> config.Config:
     return config.variant(Path(__file__).with_name("mini_batch8_wide_jitter_fullres_online.py"),
                           "mini_batch8_wide_jitter_fullres_ft_online",
-                          [f"train.init={SHIPPED}", "train.steps=1000", "train.lr=0.0005", "train.lr_halve_every=500",
+                          [f"train.init={BASE}", "train.steps=1000", "train.lr=0.0005", "train.lr_halve_every=500",
                            "train.val_every=250", "train.checkpoint_every=250", "adapt.lr=0.05", "meta.inner_lr=0.05"])

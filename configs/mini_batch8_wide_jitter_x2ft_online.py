@@ -23,12 +23,9 @@ from pathlib import Path
 
 from jaxvo import config
 
-SHIPPED = "pretrained:mini_batch8_wide_jitter_online-town_sunny.npz"
-
 
 def get_config() -> config.Config:
-    return config.variant(Path(__file__).with_name("mini_batch8_wide_jitter_online.py"),
-                          "mini_batch8_wide_jitter_x2ft_online",
-                          ["model.height=64", "model.width=192", f"train.init={SHIPPED}", "train.steps=1000",
-                           "train.lr=0.0005", "train.lr_halve_every=500", "train.val_every=250",
-                           "train.checkpoint_every=250", "adapt.lr=0.05", "meta.inner_lr=0.05"])
+    # The fine-tune of `mini_batch8_wide_jitter_fullres_ft_online.py` (same base, schedule and
+    # run-time step), with the networks at the windows' 64x192 instead of pooled to 32x96.
+    return config.variant(Path(__file__).with_name("mini_batch8_wide_jitter_fullres_ft_online.py"),
+                          "mini_batch8_wide_jitter_x2ft_online", ["model.input_downsample=1"])

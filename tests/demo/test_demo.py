@@ -98,10 +98,9 @@ def test_demo_runs_the_three_modes(tmp_path, monkeypatch, capsys):
     assert "town_fog/09 depth abs rel" in text and "per-image median scaling" in text
 
 
-def test_demo_pretrain_trains_the_shipped_config(tmp_path, monkeypatch):
-    """`jaxvo demo --pretrain` pretrains the shipped model's own recipe (config, data, steps) from
-    scratch: first its base's recipe, then the fine-tune from that run."""
-    from jaxvo.config import override
+def _demo_pretrain_calls(monkeypatch, out: Path) -> list:
+    """The `(cfg, run_dir)` of the first two pretrainings `jaxvo demo --pretrain --out OUT`
+    starts; the demo stops at the second, so nothing is trained."""
     from jaxvo.train import pretrain
 
     seen = []
@@ -109,13 +108,22 @@ def test_demo_pretrain_trains_the_shipped_config(tmp_path, monkeypatch):
     def stop(cfg, run, progress):
         seen.append((cfg, run))
         if len(seen) == 2:
-            raise KeyboardInterrupt  # the demo stops here: nothing is trained
+            raise KeyboardInterrupt
 
     monkeypatch.setattr(pretrain, "pretrain", stop)
     try:
-        cli.main(["demo", "--pretrain", "--out", str(tmp_path), "--no-progress"])
+        cli.main(["demo", "--pretrain", "--out", str(out), "--no-progress"])
     except KeyboardInterrupt:
         pass
+    return seen
+
+
+def test_demo_pretrain_trains_the_shipped_config(tmp_path, monkeypatch):
+    """`jaxvo demo --pretrain` pretrains the shipped model's own recipe (config, data, steps) from
+    scratch: first its base's recipe, then the fine-tune from that run."""
+    from jaxvo.config import override
+
+    seen = _demo_pretrain_calls(monkeypatch, tmp_path)
     (base, base_run), (cfg, run) = seen
     assert base == model_io.load(BASE).cfg and base_run == tmp_path / "init" / "pretrain"
     assert cfg == override(model_io.load(shipped_model()).cfg, [f"train.init={base_run}"])
@@ -133,23 +141,11 @@ def test_demo_pretrain_of_a_fine_tune_first_pretrains_the_model_it_starts_from(t
     scratch as a chain: that model's own recipe, read from its record, into `OUT/init/pretrain`,
     then the fine-tune starting from that run (not from the shipped weights)."""
     from jaxvo.run import demo
-    from jaxvo.train import pretrain
 
     base = micro_model(tmp_path / "base.npz")
     fine_tune = config.override(MICRO, [f"train.init={base}", "model.height=32", "model.width=64"])
     monkeypatch.setattr(demo, "shipped_config", lambda: fine_tune)
-    seen = []
-
-    def stop(cfg, run, progress):
-        seen.append((cfg, run))
-        if len(seen) == 2:
-            raise KeyboardInterrupt  # the demo stops here: nothing is trained
-
-    monkeypatch.setattr(pretrain, "pretrain", stop)
-    try:
-        cli.main(["demo", "--pretrain", "--out", str(tmp_path / "demo"), "--no-progress"])
-    except KeyboardInterrupt:
-        pass
+    seen = _demo_pretrain_calls(monkeypatch, tmp_path / "demo")
     (first, first_run), (second, second_run) = seen
     assert first == MICRO and first_run == tmp_path / "demo" / "init" / "pretrain"
     assert second == config.override(fine_tune, [f"train.init={first_run}"])
