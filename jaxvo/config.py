@@ -184,6 +184,15 @@ class AdaptConfig:
     # skips the outer update where it did not; "pose" also takes that window's poses from the
     # forward at theta. "off" (paper): no check.
     gate: str = "off"
+    # Direct photometric refinement of each output pose (jaxvo/geometry/refine.py; not in the
+    # paper): Gauss-Newton on the warp's residuals at the loss's resolution, the network's
+    # depth held fixed, from the network's pose, coarse to fine over `refine_levels` pyramid
+    # levels (0: off, the paper), `refine_iters` iterations per level. The lateral translation
+    # stays the network's unless `refine_lateral` (with a monocular depth's errors it trades
+    # against yaw). Only the poses written change; the losses and updates do not see it.
+    refine_levels: int = 0
+    refine_iters: int = 8
+    refine_lateral: bool = False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -415,6 +424,12 @@ def validate(cfg: Config) -> Config:
     need(a.lambda_e >= 0, "adapt.lambda_e", a.lambda_e, "a weight >= 0")
     need(0 <= a.stride <= m.window_len - 1, "adapt.stride", a.stride,
          f"0 (N - 1, disjoint pairs) or 1..window-1={m.window_len - 1}, so that every pair gets a pose")
+    need(isinstance(a.refine_levels, int) and a.refine_levels >= 0, "adapt.refine_levels", a.refine_levels,
+         "an integer >= 0 (0: off)")
+    need(a.refine_levels == 0 or (m.height % 2 ** (a.refine_levels - 1) == 0 and m.width % 2 ** (a.refine_levels - 1) == 0),
+         "adapt.refine_levels", a.refine_levels,
+         f"at most as many levels as halve {m.height}x{m.width} exactly (H and W divisible by 2^(levels - 1))")
+    need(isinstance(a.refine_iters, int) and a.refine_iters >= 1, "adapt.refine_iters", a.refine_iters, "an integer >= 1")
     return cfg
 
 

@@ -61,8 +61,9 @@ import jax.numpy as jnp
 import optax
 
 from jaxvo import aot
-from jaxvo.config import Config, ModelConfig, adapt_stride, to_dict
+from jaxvo.config import AdaptConfig, Config, ModelConfig, adapt_stride, to_dict
 from jaxvo.geometry import pose_vec_to_matrix
+from jaxvo.geometry.refine import refine_pose
 from jaxvo.meta.objective import meta_value_and_grad, naive_value_and_grad
 from jaxvo.meta.task import StreamState, Task, initial_state, task_loss
 from jaxvo.modes import ONLINE_MODES as MODES, OPTIMIZERS
@@ -339,6 +340,28 @@ RULES: dict[str, Rule] = {
 assert tuple(RULES) == MODES, "jaxvo.modes.ONLINE_MODES must name the rules of RULES, in order"
 
 
+def refine_outputs(window: dict, out: dict, a: AdaptConfig) -> dict:
+    """`out` with its relative poses refined by direct photometric alignment (`adapt.refine_*`,
+    `jaxvo.geometry.refine`): pair j's target is frame j + 1 with the depth of the forward the
+    poses came from, its source frame j, at the window's (the loss's) resolution."""
+    images, K = window["images"][0], window["K"][0]
+    depth = out["depth"][..., None]
+    refine = functools.partial(refine_pose, levels=a.refine_levels, iters=a.refine_iters,
+                               translation=(bool(a.refine_lateral), True, True))
+    T = jax.vmap(refine, in_axes=(0, 0, 0, 0, None))(images[1:], images[:-1], depth[1:],
+                                                       jax.lax.stop_gradient(out["T_prev_cur"]), K)
+    return {**out, "T_prev_cur": T}
+
+
+def _refining(step: Callable, a: AdaptConfig) -> Callable:
+    """`step` whose outputs go through `refine_outputs`."""
+    @functools.wraps(step)
+    def refined(state, window):
+        state, out = step(state, window)
+        return state, refine_outputs(window, out, a)
+    return refined
+
+
 def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) -> Callable:
     """The jitted online step of one mode: `step(state, window) -> (state, outputs)`.
 
@@ -366,6 +389,8 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
                              alpha=cfg.meta.inner_lr, first_order=bool(first_order) and rule.two_windows,
                              **({"gate": cfg.adapt.gate} if rule.two_windows else {}))
     functools.update_wrapper(body, body.func)
+    if cfg.adapt.refine_levels:
+        body = _refining(body, cfg.adapt)
     # chex counts traces per (definition stack, source, name), fixed when it wraps: a unique name
     # then makes the count per step object, so several steps (modes, configs) may live in one
     # process. The wrapper is renamed afterwards to the mode alone; `aot.cached` then names each
@@ -373,7 +398,7 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
     # compilation cache keys: every step of one mode and config, in this process or another, is
     # the same program and compiles once.
     fo = "/first-order" if first_order and rule.two_windows else ""
-    name = f"{body.func.__name__}[{online}{fo}]"
+    name = f"{rule.step.__name__}[{online}{fo}]"
     body.__name__ = f"{name}/{next(_STEP_IDS)}"
     traced = chex.assert_max_traces(body, n=1)
     traced.__name__ = traced.__qualname__ = name

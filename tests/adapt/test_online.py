@@ -428,3 +428,17 @@ def test_gate_skips_the_update_where_the_inner_step_did_not_lower_the_next_loss(
             else:
                 close((got["T_prev_cur"], got["loss"]), (out["T_prev_cur"], out["loss"]))
     assert seen == {False, True}
+
+
+def test_refinement_changes_only_the_written_poses(adapt, world, tmp_path):
+    """`adapt.refine_levels` (jaxvo/geometry/refine.py) refines each output pose after the step:
+    the losses and updates are the unrefined run's, the poses differ and are finite, and the
+    refined step is traced once."""
+    cfg = config.override(CFG, ["adapt.refine_levels=2", "adapt.refine_iters=3"])
+    plain_m, plain_poses, _ = adapt("naive")
+    m, poses, _ = adapt("naive", cfg=cfg, out=tmp_path)
+    assert m["refine_levels"] == 2 and plain_m["refine_levels"] == 0
+    np.testing.assert_allclose(m["loss_mean"], plain_m["loss_mean"], rtol=1e-6)
+    np.testing.assert_allclose(m["update_norm"], plain_m["update_norm"], rtol=1e-5)
+    assert len(poses) == FRAMES and np.all(np.isfinite(poses))
+    assert np.abs(poses - plain_poses).max() > 1e-6

@@ -1,0 +1,156 @@
+"""Direct photometric refinement of a relative pose, with the target's depth held fixed.
+
+The network's pose is a regression from images it sees at its own, low resolution; its small
+rotations come out shrunk and biased (about 0.5 deg per frame of yaw at 32x96 is half a pixel).
+Direct alignment (DSO, LSD-SLAM; D3VO and DF-VO put it behind a learned depth) instead finds the
+pose that makes the warped source match the target to a fraction of a pixel: Gauss-Newton on
+the per-pixel residual of Eq. 1's warp,
+
+    r(xi, a, b) = exp(a) I_src(pi(K T exp(xi) D_t(p) K^-1 p)) + b - I_t(p),
+
+over the in-view pixels, with an affine brightness change `(a, b)` between the two frames
+(exposure drift) and Huber weights (iteratively reweighted least squares) so that occluded or
+mis-predicted pixels do not pull the pose. `xi = (rx, ry, rz, tx, ty, tz)` is a right increment,
+`T = T_0 pose_vec_to_matrix(xi)`, so it is expressed in the target camera's frame; the depth's
+scale is the network's, and so the refined translation keeps the network's scale. Levenberg's
+damping keeps a step from growing where the residual gives no curvature (an untextured image).
+
+Pure and jit-able; `refine_pose` is vmapped over pairs by its caller.
+"""
+
+from __future__ import annotations
+
+import chex
+import jax
+import jax.numpy as jnp
+from jax.typing import ArrayLike
+
+from jaxvo.geometry import sampling, se3, warp
+from jaxvo.geometry.intrinsics import scale_intrinsics
+
+N_PARAMS = 8  # six pose parameters, log gain and offset
+
+
+def residuals(params: jax.Array, target: jax.Array, source: jax.Array, depth: jax.Array, T0: jax.Array,
+              K: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """`(H * W * C,)` photometric residuals at `params` and `(H * W * C,)` their validity.
+
+    Args:
+        params: `(8,)` the pose increment `xi` (rad, network depth units), log gain, offset.
+        target: `(H, W, C)` target image `I_t`; source `(H, W, C)` `I_src`.
+        depth: `(H, W, 1)` the target's depth; T0 `(4, 4)` the initial `T_src_tgt`; K `(3, 3)`.
+    """
+    T = se3.compose(T0, se3.pose_vec_to_matrix(params[:6]))
+    coords, in_front = warp.source_coords(depth[None], T[None], K[None])
+    sampled, inside = sampling.bilinear_sample(source[None], coords)
+    valid = (inside & in_front)[0].astype(target.dtype)
+    r = jnp.exp(params[6]) * sampled[0] + params[7] - target
+    valid = jnp.broadcast_to(valid, r.shape)
+    return (r * valid).reshape(-1), valid.reshape(-1)
+
+
+def solve_spd(A: jax.Array, b: jax.Array) -> jax.Array:
+    """`A^-1 b` for a small symmetric positive-definite `A` `(n, n)`, by an unrolled Cholesky
+    factorisation in plain jnp (no LAPACK call, which an executable loaded by `jaxvo.aot` in
+    a fresh process could not run)."""
+    n = A.shape[0]
+    L = [[None] * n for _ in range(n)]
+    for j in range(n):
+        d = A[j, j] - sum(L[j][k] ** 2 for k in range(j))
+        L[j][j] = jnp.sqrt(jnp.maximum(d, 1e-30))
+        for i in range(j + 1, n):
+            L[i][j] = (A[i, j] - sum(L[i][k] * L[j][k] for k in range(j))) / L[j][j]
+    y = []
+    for i in range(n):
+        y.append((b[i] - sum(L[i][k] * y[k] for k in range(i))) / L[i][i])
+    x = [None] * n
+    for i in reversed(range(n)):
+        x[i] = (y[i] - sum(L[k][i] * x[k] for k in range(i + 1, n))) / L[i][i]
+    return jnp.stack(x)
+
+
+def refine_level(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_tgt: ArrayLike, K: ArrayLike, *,
+                 iters: int = 8, huber: float = 0.02, damping: float = 1e-3, affine: bool = True,
+                 translation: bool | tuple = True) -> jax.Array:
+    """Refines `T_src_tgt` by Gauss-Newton on the warp's photometric residuals.
+
+    Args:
+        target: `(H, W, C)` target image `I_t` in [0, 1].
+        source: `(H, W, C)` source image.
+        depth: `(H, W, 1)` the target's depth (held fixed).
+        T_src_tgt: `(4, 4)` initial target-to-source transform (the network's pose).
+        K: `(3, 3)` intrinsics of both images (px).
+        iters: Gauss-Newton iterations (static).
+        huber: Huber threshold of a residual (intensity units); larger residuals get weight `huber / |r|`.
+        damping: Levenberg's initial damping, relative to the normal matrix's diagonal (plus 1e-9
+            absolute); divided by 10 after a step that lowers the cost, multiplied by 10 after one that does not.
+        affine: also estimate a brightness gain and offset between the frames.
+        translation: also refine the translation (False: the rotation only, the network's translation kept).
+
+    Returns:
+        `(4, 4)` the refined `T_src_tgt`; the initial one where an iteration gives a non-finite
+        or larger robust cost.
+    """
+    target, source, depth = jnp.asarray(target), jnp.asarray(source), jnp.asarray(depth)
+    T0, K = jnp.asarray(T_src_tgt, target.dtype), jnp.asarray(K, target.dtype)
+    chex.assert_rank([target, source, depth, T0, K], [3, 3, 3, 2, 2])
+    chex.assert_equal_shape([target, source])
+    free = jnp.ones(N_PARAMS, target.dtype)
+    if not affine:
+        free = free.at[6:].set(0.0)
+    for i, on in enumerate((translation,) * 3 if isinstance(translation, bool) else translation):
+        if not on:
+            free = free.at[3 + i].set(0.0)
+
+    def fn(p):
+        return residuals(p, target, source, depth, T0, K)
+
+    def cost(r):
+        a = jnp.abs(r)
+        return jnp.sum(jnp.where(a < huber, 0.5 * a**2, huber * (a - 0.5 * huber)))
+
+    def step(carry, _):
+        p, best, lam = carry
+        r, valid = fn(p)
+        J = jax.jacfwd(lambda q: fn(q)[0])(p) * free  # (M, 8)
+        w = jnp.where(jnp.abs(r) < huber, 1.0, huber / jnp.maximum(jnp.abs(r), 1e-12)) * valid
+        H = (J * w[:, None]).T @ J
+        g = (J * w[:, None]).T @ r
+        H = H + lam * jnp.diag(jnp.diag(H)) + 1e-9 * jnp.eye(N_PARAMS, dtype=H.dtype)
+        new = p - solve_spd(H, g) * free
+        c = cost(fn(new)[0])
+        ok = jnp.isfinite(c) & jnp.all(jnp.isfinite(new)) & (c <= best)
+        # Levenberg: a step that lowers the cost is taken and the damping relaxed; one that
+        # does not is refused and the next is damped ten times more.
+        return (jnp.where(ok, new, p), jnp.where(ok, c, best), jnp.where(ok, lam * 0.1, lam * 10.0)), None
+
+    p0 = jnp.zeros(N_PARAMS, target.dtype)
+    (p, _, _), _ = jax.lax.scan(step, (p0, cost(fn(p0)[0]), jnp.asarray(damping, target.dtype)), None, length=iters)
+    return se3.compose(T0, se3.pose_vec_to_matrix(p[:6]))
+
+
+def _area_down(x: jax.Array) -> jax.Array:
+    """`(H, W, C)` -> `(H / 2, W / 2, C)`, the mean of each 2x2 block."""
+    h, w, c = x.shape
+    return x.reshape(h // 2, 2, w // 2, 2, c).mean(axis=(1, 3))
+
+
+def refine_pose(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_tgt: ArrayLike, K: ArrayLike, *,
+                levels: int = 1, **kw) -> jax.Array:
+    """`refine_level` coarse to fine over `levels` pyramid levels (static; 1: the images' own size).
+
+    Each coarser level halves the images (2x2 means), the depth (2x2 means of inverse depth) and
+    the intrinsics (`scale_intrinsics`), so that a motion of several pixels at full size is
+    within the bilinear gradient's reach at the coarsest; its pose starts the next finer level.
+    `H` and `W` must be divisible by `2 ** (levels - 1)`. Keywords as `refine_level`.
+    """
+    target, source, depth = jnp.asarray(target), jnp.asarray(source), jnp.asarray(depth)
+    K = jnp.asarray(K, target.dtype)
+    pyramid = [(target, source, 1.0 / jnp.maximum(depth, 1e-3), K)]
+    for _ in range(levels - 1):
+        t, s_, inv, k = pyramid[-1]
+        pyramid.append((_area_down(t), _area_down(s_), _area_down(inv), scale_intrinsics(k, 0.5, 0.5)))
+    T = jnp.asarray(T_src_tgt, target.dtype)
+    for t, s_, inv, k in reversed(pyramid):
+        T = refine_level(t, s_, 1.0 / inv, T, k, **kw)
+    return T
