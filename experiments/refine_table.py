@@ -1,0 +1,82 @@
+"""The shipped model's issue-12 table with and without pose refinement, from results on disk.
+
+Reads `experiments/results/mini_batch8_wide_jitter_fullres_ft_online/vo_quality*.json` (the
+classical rows, frozen, naive and meta online without refinement), the meta online rows with
+refinement from `online_rate_seq<id>_refine.json` of
+`configs/mini_batch8_wide_jitter_fullres_ft_refine_online.py`, and the frozen rows with refinement
+from `experiments/out/mini_batch8_wide_jitter_fullres_ft_refine_online/frozen_refine/*/metrics.json`
+(`jaxvo adapt --online none --set adapt.refine_levels=1`); prints one markdown table and the
+counts against the targets.
+
+    python experiments/refine_table.py
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+BASE = HERE / "results" / "mini_batch8_wide_jitter_fullres_ft_online"
+REF = HERE / "results" / "mini_batch8_wide_jitter_fullres_ft_refine_online"
+FROZEN = HERE / "out" / "mini_batch8_wide_jitter_fullres_ft_refine_online" / "frozen_refine"
+SEQS, PRESETS = ("09", "10", "12", "13"), ("fog", "dusk", "photo")
+
+
+def _summary(path: Path) -> dict:
+    return {r["label"]: r["targets"] for r in json.loads(path.read_text())["summary"]} if path.exists() else {}
+
+
+def _cell(targets: dict | None, name: str) -> tuple[float, float, float] | None:
+    t = (targets or {}).get(name)
+    if t is None:
+        return None
+    depth = (t.get("abs_rel") or {}).get("mean")
+    return t["t_err"]["mean"], t["r_err"]["mean"], float("nan") if depth is None else depth
+
+
+def main() -> None:
+    rows: dict[str, dict[str, tuple]] = {}
+    for seq in SEQS:
+        base = _summary(BASE / ("vo_quality.json" if seq == "09" else f"vo_quality_seq{seq}.json"))
+        ref = _summary(REF / f"online_rate_seq{seq}_refine.json")
+        meta_ref = next((v for k, v in ref.items() if k.startswith("meta online")), None)
+        for p in PRESETS:
+            name = f"town_{p}/{seq}"
+            for label, targets in base.items():
+                rows.setdefault(label.replace("learned, ", ""), {})[name] = _cell(targets, name)
+            rows.setdefault("meta online + refinement", {})[name] = _cell(meta_ref, name)
+            m = FROZEN / f"town_{p}_{seq}" / "metrics.json"
+            if m.exists():
+                d = json.loads(m.read_text())
+                frozen = rows.get("frozen", {}).get(name)  # refinement leaves the depth as it is
+                rows.setdefault("frozen + refinement", {})[name] = (d["t_err"], d["r_err"], frozen[2] if frozen else float("nan"))
+    order = [k for k in rows if k.startswith("classical")] + ["frozen", "frozen + refinement", "naive online",
+                                                              "meta online", "meta online + refinement"]
+    print("| seq | row | fog | dusk | photo |\n|---|---|---|---|---|")
+    for seq in SEQS:
+        for label in order:
+            cells = [rows.get(label, {}).get(f"town_{p}/{seq}") for p in PRESETS]
+            fmt = ["-" if c is None else f"{c[0]:.2f} / {c[1]:.2f}" + ("" if c[2] != c[2] else f"; {c[2]:.3f}")
+                   for c in cells]
+            print(f"| {seq} | {label} | " + " | ".join(fmt) + " |")
+    names = [f"town_{p}/{s}" for s in SEQS for p in PRESETS]
+    mr, m, fr = rows["meta online + refinement"], rows["meta online"], rows.get("frozen + refinement", {})
+    done = [n for n in names if mr.get(n)]
+    mean = lambda d, i: sum(d[n][i] for n in done) / max(len(done), 1)  # noqa: E731
+    print(f"\nmeta + refinement on {len(done)} sequences: mean {mean(mr, 0):.2f} / {mean(mr, 1):.2f} "
+          f"(without: {mean(m, 0):.2f} / {mean(m, 1):.2f})")
+    for label in [k for k in rows if k.startswith("classical")]:
+        c = rows[label]
+        both = sum(mr[n][0] < c[n][0] and mr[n][1] < c[n][1] for n in done if c.get(n))
+        r_only = sum(mr[n][1] < c[n][1] for n in done if c.get(n))
+        print(f"below {label} in both: {both} / {len(done)}; in r_err: {r_only}")
+    f_done = [n for n in done if fr.get(n)]
+    print(f"meta + refinement <= 0.7x frozen + refinement t_err: {sum(mr[n][0] <= 0.7 * fr[n][0] for n in f_done)} / {len(f_done)}; "
+          f"<= 0.7x frozen (unrefined): {sum(mr[n][0] <= 0.7 * rows['frozen'][n][0] for n in done)} / {len(done)}")
+    better = sum(mr[n][0] < m[n][0] for n in done), sum(mr[n][1] < m[n][1] for n in done)
+    print(f"refinement better than without (meta online): t_err {better[0]} / {len(done)}, r_err {better[1]} / {len(done)}")
+
+
+if __name__ == "__main__":
+    main()
