@@ -340,25 +340,32 @@ RULES: dict[str, Rule] = {
 assert tuple(RULES) == MODES, "jaxvo.modes.ONLINE_MODES must name the rules of RULES, in order"
 
 
-def refine_outputs(window: dict, out: dict, a: AdaptConfig) -> dict:
+def refine_outputs(window: dict, out: dict, a: AdaptConfig, *, pairs: int | None = None) -> dict:
     """`out` with its relative poses refined by direct photometric alignment (`adapt.refine_*`,
     `jaxvo.geometry.refine`): pair j's target is frame j + 1 with the depth of the forward the
-    poses came from, its source frame j, at the window's (the loss's) resolution."""
+    poses came from, its source frame j, at the window's (the loss's) resolution. `pairs`
+    (static): only the newest that many pairs, the others left as they are (None: all)."""
     images, K = window["images"][0], window["K"][0]
     depth = out["depth"][..., None]
+    T = jax.lax.stop_gradient(out["T_prev_cur"])
+    k = T.shape[0] if pairs is None else pairs
     refine = functools.partial(refine_pose, levels=a.refine_levels, iters=a.refine_iters,
                                translation=(bool(a.refine_lateral), True, True))
-    T = jax.vmap(refine, in_axes=(0, 0, 0, 0, None))(images[1:], images[:-1], depth[1:],
-                                                       jax.lax.stop_gradient(out["T_prev_cur"]), K)
-    return {**out, "T_prev_cur": T}
+    new = jax.vmap(refine, in_axes=(0, 0, 0, 0, None))(images[-k:], images[-k - 1:-1], depth[-k:], T[-k:], K)
+    return {**out, "T_prev_cur": jnp.concatenate([T[:-k], new]) if k < T.shape[0] else new}
 
 
-def _refining(step: Callable, a: AdaptConfig) -> Callable:
-    """`step` whose outputs go through `refine_outputs`."""
+def _refining(step: Callable, a: AdaptConfig, stride: int) -> Callable:
+    """`step` whose written poses go through `refine_outputs`: every pair on the first window
+    (which writes all N - 1), the newest `stride` pairs afterwards (the only ones written)."""
     @functools.wraps(step)
     def refined(state, window):
+        first = state.step == 0
         state, out = step(state, window)
-        return state, refine_outputs(window, out, a)
+        if stride >= out["T_prev_cur"].shape[0]:
+            return state, refine_outputs(window, out, a)
+        return state, jax.lax.cond(first, lambda o: refine_outputs(window, o, a),
+                                   lambda o: refine_outputs(window, o, a, pairs=stride), out)
     return refined
 
 
@@ -390,7 +397,7 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
                              **({"gate": cfg.adapt.gate} if rule.two_windows else {}))
     functools.update_wrapper(body, body.func)
     if cfg.adapt.refine_levels:
-        body = _refining(body, cfg.adapt)
+        body = _refining(body, cfg.adapt, adapt_stride(cfg))
     # chex counts traces per (definition stack, source, name), fixed when it wraps: a unique name
     # then makes the count per step object, so several steps (modes, configs) may live in one
     # process. The wrapper is renamed afterwards to the mode alone; `aot.cached` then names each
