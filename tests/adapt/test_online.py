@@ -442,3 +442,18 @@ def test_refinement_changes_only_the_written_poses(adapt, world, tmp_path):
     np.testing.assert_allclose(m["update_norm"], plain_m["update_norm"], rtol=1e-5)
     assert len(poses) == FRAMES and np.all(np.isfinite(poses))
     assert np.abs(poses - plain_poses).max() > 1e-6
+
+
+def test_refinement_at_stride_one_refines_the_pairs_each_window_writes(adapt, tmp_path):
+    """At stride 1 the first window writes all N - 1 pairs and refines them all; later windows
+    refine only their newest pair (`jax.lax.cond` on the window count). Every frame gets a finite
+    pose, and the refined poses differ from the unrefined ones from the first pair on."""
+    plain_cfg = config.override(CFG, ["adapt.stride=1"])
+    cfg = config.override(plain_cfg, ["adapt.refine_levels=1", "adapt.refine_iters=2"])
+    _, plain, _ = adapt("none", cfg=plain_cfg)
+    m, est, _ = adapt("none", cfg=cfg, out=tmp_path)
+    assert est.shape == (FRAMES, 4, 4) and np.all(np.isfinite(est)) and m["stride"] == 1
+    rel = np.linalg.inv(est[:-1]) @ est[1:]
+    rel_plain = np.linalg.inv(plain[:-1]) @ plain[1:]
+    changed = np.abs(rel - rel_plain).max(axis=(1, 2)) > 1e-7
+    assert changed[0] and changed[-1], changed
