@@ -9,7 +9,7 @@ import importlib
 _EXPORTS = {
     "backproject": "camera", "inverse_intrinsics": "camera", "pixel_grid": "camera", "project": "camera",
     "scale_intrinsics": "intrinsics",
-    "bilinear_sample": "sampling",
+    "area_downsample": "sampling", "bilinear_sample": "sampling",
     "compose": "se3", "euler_to_matrix": "se3", "from_rotation_translation": "se3", "inverse": "se3",
     "matrix_to_euler": "se3", "matrix_to_pose_vec": "se3", "pose_vec_to_matrix": "se3",
     "transform_points": "se3",

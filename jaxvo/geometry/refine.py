@@ -129,12 +129,6 @@ def refine_level(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_t
     return se3.compose(T0, se3.pose_vec_to_matrix(p[:6]))
 
 
-def _area_down(x: jax.Array) -> jax.Array:
-    """`(H, W, C)` -> `(H / 2, W / 2, C)`, the mean of each 2x2 block."""
-    h, w, c = x.shape
-    return x.reshape(h // 2, 2, w // 2, 2, c).mean(axis=(1, 3))
-
-
 def refine_pose(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_tgt: ArrayLike, K: ArrayLike, *,
                 levels: int = 1, **kw) -> jax.Array:
     """`refine_level` coarse to fine over `levels` pyramid levels (static; 1: the images' own size).
@@ -149,7 +143,7 @@ def refine_pose(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_tg
     pyramid = [(target, source, 1.0 / jnp.maximum(depth, 1e-3), K)]
     for _ in range(levels - 1):
         t, s_, inv, k = pyramid[-1]
-        pyramid.append((_area_down(t), _area_down(s_), _area_down(inv), scale_intrinsics(k, 0.5, 0.5)))
+        pyramid.append((*(sampling.area_downsample(x, 2) for x in (t, s_, inv)), scale_intrinsics(k, 0.5, 0.5)))
     T = jnp.asarray(T_src_tgt, target.dtype)
     for t, s_, inv, k in reversed(pyramid):
         T = refine_level(t, s_, 1.0 / inv, T, k, **kw)

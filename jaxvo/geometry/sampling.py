@@ -46,3 +46,13 @@ def bilinear_sample(image: ArrayLike, coords: ArrayLike) -> tuple[jax.Array, jax
     tol = 1e-3
     inside = (u >= -tol) & (u <= w - 1 + tol) & (v >= -tol) & (v <= h - 1 + tol)
     return sampled, inside[..., None]
+
+
+def area_downsample(x: ArrayLike, f: int) -> jax.Array:
+    """`(..., H, W, C)` -> `(..., H / f, W / f, C)`: the mean of each `f x f` block (OpenCV's
+    `INTER_AREA` for an integer factor; `H` and `W` divisible by `f`)."""
+    x = jnp.asarray(x)
+    if f == 1:
+        return x
+    *lead, h, w, c = x.shape
+    return x.reshape(*lead, h // f, f, w // f, f, c).mean(axis=(-4, -2))

@@ -23,6 +23,7 @@ import jax.numpy as jnp
 from flax import nnx
 
 from jaxvo.config import ModelConfig
+from jaxvo.geometry.sampling import area_downsample
 from jaxvo.nets import statistics
 from jaxvo.nets.conv_lstm import zeros_state
 from jaxvo.nets.depth_net import DepthNet
@@ -47,14 +48,6 @@ class VONet(nnx.Module):
         self.depth = DepthNet(cfg, rngs=rngs)
         self.pose = PoseNet(cfg, rngs=rngs)
         self.mask = MaskNet(cfg, rngs=rngs)
-
-
-def _area_down(x: jax.Array, f: int) -> jax.Array:
-    """`(B, N, H, W, C)` -> `(B, N, H / f, W / f, C)`: the mean of each `f x f` block."""
-    if f == 1:
-        return x
-    b, n, h, w, c = x.shape
-    return x.reshape(b, n, h // f, f, w // f, f, c).mean(axis=(3, 5))
 
 
 def _bilinear_up(x: jax.Array, f: int) -> jax.Array:
@@ -121,7 +114,7 @@ def apply(graphdef, params: Params, stats: Stats, frames: jax.Array, carry: dict
     model = nnx.merge(graphdef, params)
     ctx = Alignment(stats, beta, carry_index, statistics.check_unit(align))
     f = downsample
-    small = _area_down(frames, f)
+    small = area_downsample(frames, f)
     disp, depth, depth_state, depth_stats = model.depth(small, ctx, carry.get("depth"))
     pose, pose_state, pose_stats = model.pose(small, disp[0], ctx, carry.get("pose"))
     if f > 1:  # disparity is what is interpolated (monodepth2), depth follows from it
@@ -143,7 +136,7 @@ def apply_mask(graphdef, params: Params, stats: Stats, inputs: jax.Array, *, bet
     model = nnx.merge(graphdef, params)
     ctx = Alignment(stats, beta, carry_index, statistics.check_unit(align))
     f = downsample
-    masks, mask_stats = model.mask(_area_down(inputs, f), ctx)
+    masks, mask_stats = model.mask(area_downsample(inputs, f), ctx)
     masks = [_bilinear_up(m, f) for m in masks]
     carried, observed = _split(mask_stats)
     return {"mask": masks, "observed": observed}, {**stats, **carried}
