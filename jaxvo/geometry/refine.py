@@ -105,14 +105,18 @@ def refine_level(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_t
     def fn(p):
         return residuals(p, target, source, depth, T0, K)
 
+    def with_aux(p):  # the residuals as the output and, with their validity, as the aux of jacfwd
+        r, valid = fn(p)
+        return r, (r, valid)
+
     def cost(r):
         a = jnp.abs(r)
         return jnp.sum(jnp.where(a < huber, 0.5 * a**2, huber * (a - 0.5 * huber)))
 
     def step(carry, _):
         p, best, lam = carry
-        r, valid = fn(p)
-        J = jax.jacfwd(lambda q: fn(q)[0])(p) * free  # (M, 8)
+        J, (r, valid) = jax.jacfwd(with_aux, has_aux=True)(p)  # (M, 8) and the residuals, one pass
+        J = J * free
         w = jnp.where(jnp.abs(r) < huber, 1.0, huber / jnp.maximum(jnp.abs(r), 1e-12)) * valid
         H = (J * w[:, None]).T @ J
         g = (J * w[:, None]).T @ r

@@ -352,20 +352,20 @@ def refine_outputs(window: dict, out: dict, a: AdaptConfig, *, pairs: int | None
     refine = functools.partial(refine_pose, levels=a.refine_levels, iters=a.refine_iters,
                                translation=(bool(a.refine_lateral), True, True))
     new = jax.vmap(refine, in_axes=(0, 0, 0, 0, None))(images[-k:], images[-k - 1:-1], depth[-k:], T[-k:], K)
-    return {**out, "T_prev_cur": jnp.concatenate([T[:-k], new]) if k < T.shape[0] else new}
+    return {**out, "T_prev_cur": jnp.concatenate([T[:-k], new])}
 
 
-def _refining(step: Callable, a: AdaptConfig, stride: int) -> Callable:
+def _refining(step: Callable, a: AdaptConfig, pairs: int | None) -> Callable:
     """`step` whose written poses go through `refine_outputs`: every pair on the first window
-    (which writes all N - 1), the newest `stride` pairs afterwards (the only ones written)."""
+    (which writes all N - 1), the newest `pairs` afterwards (the only ones written; None: all)."""
     @functools.wraps(step)
     def refined(state, window):
         first = state.step == 0
         state, out = step(state, window)
-        if stride >= out["T_prev_cur"].shape[0]:
+        if pairs is None:
             return state, refine_outputs(window, out, a)
         return state, jax.lax.cond(first, lambda o: refine_outputs(window, o, a),
-                                   lambda o: refine_outputs(window, o, a, pairs=stride), out)
+                                   lambda o: refine_outputs(window, o, a, pairs=pairs), out)
     return refined
 
 
@@ -397,7 +397,8 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
                              **({"gate": cfg.adapt.gate} if rule.two_windows else {}))
     functools.update_wrapper(body, body.func)
     if cfg.adapt.refine_levels:
-        body = _refining(body, cfg.adapt, adapt_stride(cfg))
+        s = adapt_stride(cfg)  # pairs written per window after the first
+        body = _refining(body, cfg.adapt, s if s < cfg.model.window_len - 1 else None)
     # chex counts traces per (definition stack, source, name), fixed when it wraps: a unique name
     # then makes the count per step object, so several steps (modes, configs) may live in one
     # process. The wrapper is renamed afterwards to the mode alone; `aot.cached` then names each
