@@ -5,8 +5,10 @@ classical rows, frozen, naive and meta online without refinement), the meta onli
 refinement from `online_rate_seq<id>_refine.json` of
 `configs/mini_batch8_wide_jitter_fullres_ft_refine_online.py`, and the frozen rows with refinement
 from `experiments/out/mini_batch8_wide_jitter_fullres_ft_refine_online/frozen_refine/*/metrics.json`
-(`jaxvo adapt --online none --set adapt.refine_levels=1`); prints one markdown table and the
-counts against the targets.
+(`jaxvo adapt --online none --set adapt.refine_levels=1`), and the frozen and meta online rows
+with refinement over three pyramid levels from `online_rate_seq<id>_refine3.json` of
+`configs/mini_batch8_wide_jitter_fullres_ft_refine3_online.py` (the shipped model since the eighth
+session); prints one markdown table and the counts against the targets for each refined row.
 
     python experiments/refine_table.py
 """
@@ -19,6 +21,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 BASE = HERE / "results" / "mini_batch8_wide_jitter_fullres_ft_online"
 REF = HERE / "results" / "mini_batch8_wide_jitter_fullres_ft_refine_online"
+REF3 = HERE / "results" / "mini_batch8_wide_jitter_fullres_ft_refine3_online"
 FROZEN = HERE / "out" / "mini_batch8_wide_jitter_fullres_ft_refine_online" / "frozen_refine"
 SEQS, PRESETS = ("09", "10", "12", "13"), ("fog", "dusk", "photo")
 
@@ -41,18 +44,26 @@ def main() -> None:
         base = _summary(BASE / ("vo_quality.json" if seq == "09" else f"vo_quality_seq{seq}.json"))
         ref = _summary(REF / f"online_rate_seq{seq}_refine.json")
         meta_ref = next((v for k, v in ref.items() if k.startswith("meta online")), None)
+        ref3 = _summary(REF3 / f"online_rate_seq{seq}_refine3.json")
+        meta_ref3 = next((v for k, v in ref3.items() if k.startswith("meta online")), None)
         for p in PRESETS:
             name = f"town_{p}/{seq}"
             for label, targets in base.items():
                 rows.setdefault(label.replace("learned, ", ""), {})[name] = _cell(targets, name)
             rows.setdefault("meta online + refinement", {})[name] = _cell(meta_ref, name)
+            rows.setdefault("frozen + refinement, 3 levels", {})[name] = _cell(ref3.get("frozen"), name)
+            rows.setdefault("meta online + refinement, 3 levels", {})[name] = _cell(meta_ref3, name)
             m = FROZEN / f"town_{p}_{seq}" / "metrics.json"
+            if not m.exists():  # the copy kept with the results
+                m = REF / f"frozen_refine_town_{p}_{seq}_metrics.json"
             if m.exists():
                 d = json.loads(m.read_text())
                 frozen = rows.get("frozen", {}).get(name)  # refinement leaves the depth as it is
                 rows.setdefault("frozen + refinement", {})[name] = (d["t_err"], d["r_err"], frozen[2] if frozen else float("nan"))
     order = [k for k in rows if k.startswith("classical")] + ["frozen", "frozen + refinement", "naive online",
-                                                              "meta online", "meta online + refinement"]
+                                                              "meta online", "meta online + refinement",
+                                                              "frozen + refinement, 3 levels",
+                                                              "meta online + refinement, 3 levels"]
     print("| seq | row | fog | dusk | photo |\n|---|---|---|---|---|")
     for seq in SEQS:
         for label in order:
@@ -61,10 +72,18 @@ def main() -> None:
                    for c in cells]
             print(f"| {seq} | {label} | " + " | ".join(fmt) + " |")
     names = [f"town_{p}/{s}" for s in SEQS for p in PRESETS]
-    mr, m, fr = rows["meta online + refinement"], rows["meta online"], rows.get("frozen + refinement", {})
+    for suffix in ("", ", 3 levels"):
+        _counts(rows, names, suffix)
+
+
+def _counts(rows: dict, names: list[str], suffix: str) -> None:
+    """The targets' counts of the meta online row refined as `suffix` says."""
+    mr, m, fr = rows[f"meta online + refinement{suffix}"], rows["meta online"], rows.get(f"frozen + refinement{suffix}", {})
     done = [n for n in names if mr.get(n)]
-    mean = lambda d, i: sum(d[n][i] for n in done) / max(len(done), 1)  # noqa: E731
-    print(f"\nmeta + refinement on {len(done)} sequences: mean {mean(mr, 0):.2f} / {mean(mr, 1):.2f} "
+    if not done:
+        return
+    mean = lambda d, i: sum(d[n][i] for n in done) / len(done)  # noqa: E731
+    print(f"\nmeta + refinement{suffix} on {len(done)} sequences: mean {mean(mr, 0):.2f} / {mean(mr, 1):.2f} "
           f"(without: {mean(m, 0):.2f} / {mean(m, 1):.2f})")
     for label in [k for k in rows if k.startswith("classical")]:
         c = rows[label]
@@ -72,11 +91,12 @@ def main() -> None:
         r_only = sum(mr[n][1] < c[n][1] for n in done if c.get(n))
         print(f"below {label} in both: {both} / {len(done)}; in r_err: {r_only}")
     f_done = [n for n in done if fr.get(n)]
-    print(f"meta + refinement <= 0.7x frozen + refinement t_err: {sum(mr[n][0] <= 0.7 * fr[n][0] for n in f_done)} / {len(f_done)}; "
+    print(f"meta + refinement{suffix} <= 0.7x frozen + refinement{suffix} t_err: "
+          f"{sum(mr[n][0] <= 0.7 * fr[n][0] for n in f_done)} / {len(f_done)}; "
           f"<= 0.7x frozen (unrefined): {sum(mr[n][0] <= 0.7 * rows['frozen'][n][0] for n in done)} / {len(done)}")
     better = sum(mr[n][0] < m[n][0] for n in done), sum(mr[n][1] < m[n][1] for n in done)
-    print(f"refinement better than without (meta online): t_err {better[0]} / {len(done)}, r_err {better[1]} / {len(done)}")
-
+    print(f"refinement{suffix} better than without (meta online): t_err {better[0]} / {len(done)}, "
+          f"r_err {better[1]} / {len(done)}")
 
 if __name__ == "__main__":
     main()

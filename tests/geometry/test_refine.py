@@ -1,7 +1,8 @@
 """Direct photometric pose refinement (jaxvo/geometry/refine.py): the solver against NumPy; on an
 exactly consistent pair (two analytic textured planes seen by two cameras) a perturbed pose goes
-back to the truth, the truth stays, a brightness change is seen through, the lateral translation
-is held; on a rendered pair it gets closer to the truth; an untextured pair stays put."""
+back to the truth, the truth stays, a turn of a few pixels needs the coarse levels, a brightness
+change is seen through, the lateral translation is held; on a rendered pair it gets closer to
+the truth; an untextured pair stays put."""
 
 from __future__ import annotations
 
@@ -104,6 +105,18 @@ def test_refinement_undoes_a_perturbation_of_the_true_pose(analytic):
     r1, t1 = _errors(out, T)
     assert r0 > 0.7 and r1 < 0.02, (r0, r1)
     assert t1 < 0.05 * t0, (t0, t1)
+
+
+@pytest.mark.parametrize("fixture, yaw, bound", [("analytic", 2.0, 0.05), ("pair", 1.0, 0.15)])
+def test_coarse_levels_reach_a_turn_the_finest_level_alone_misses(fixture, yaw, bound, request):
+    # A yaw error of 1-2 deg is 2-4 px at this focal length (111 px): beyond the reach of the
+    # bilinear gradient at the images' own size, within it at a quarter of the size.
+    target, source, depth, T, K = request.getfixturevalue(fixture)
+    start = _perturbed(T, (0.0, yaw, 0.0))
+    kw = dict(iters=8, translation=(False, True, True))
+    one = _errors(_refine(target, source, depth, start, K, levels=1, **kw), T)[0]
+    three = _errors(_refine(target, source, depth, start, K, levels=3, **kw), T)[0]
+    assert one > 0.5 * yaw - 0.1 and three < bound, (one, three)
 
 
 def test_refinement_keeps_the_truth(analytic):
