@@ -8,7 +8,8 @@ from `experiments/out/mini_batch8_wide_jitter_fullres_ft_refine_online/frozen_re
 (`jaxvo adapt --online none --set adapt.refine_levels=1`), and the frozen and meta online rows
 with refinement over three pyramid levels from `online_rate_seq<id>_refine3.json` of
 `configs/mini_batch8_wide_jitter_fullres_ft_refine3_online.py` (the shipped model since the eighth
-session); prints one markdown table and the counts against the targets for each refined row.
+session); prints one markdown table and the counts against the targets for each refined row (and the naive online rows with three levels
+where `--naive` was run).
 
     python experiments/refine_table.py
 """
@@ -52,6 +53,8 @@ def main() -> None:
                 rows.setdefault(label.replace("learned, ", ""), {})[name] = _cell(targets, name)
             rows.setdefault("meta online + refinement", {})[name] = _cell(meta_ref, name)
             rows.setdefault("frozen + refinement, 3 levels", {})[name] = _cell(ref3.get("frozen"), name)
+            naive_ref3 = next((v for k, v in ref3.items() if k.startswith("naive online")), None)
+            rows.setdefault("naive online + refinement, 3 levels", {})[name] = _cell(naive_ref3, name)
             rows.setdefault("meta online + refinement, 3 levels", {})[name] = _cell(meta_ref3, name)
             m = FROZEN / f"town_{p}_{seq}" / "metrics.json"
             if not m.exists():  # the copy kept with the results
@@ -63,6 +66,7 @@ def main() -> None:
     order = [k for k in rows if k.startswith("classical")] + ["frozen", "frozen + refinement", "naive online",
                                                               "meta online", "meta online + refinement",
                                                               "frozen + refinement, 3 levels",
+                                                              "naive online + refinement, 3 levels",
                                                               "meta online + refinement, 3 levels"]
     print("| seq | row | fog | dusk | photo |\n|---|---|---|---|---|")
     for seq in SEQS:
