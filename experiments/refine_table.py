@@ -1,15 +1,15 @@
 """The shipped model's issue-12 table with and without pose refinement, from results on disk.
 
 Reads `experiments/results/mini_batch8_wide_jitter_fullres_ft_online/vo_quality*.json` (the
-classical rows, frozen, naive and meta online without refinement), the meta online rows with
-refinement from `online_rate_seq<id>_refine.json` of
-`configs/mini_batch8_wide_jitter_fullres_ft_refine_online.py`, and the frozen rows with refinement
-from `experiments/out/mini_batch8_wide_jitter_fullres_ft_refine_online/frozen_refine/*/metrics.json`
-(`jaxvo adapt --online none --set adapt.refine_levels=1`), and the frozen and meta online rows
+classical rows, frozen, naive and meta online without refinement); the meta online rows with
+one-level refinement from `online_rate_seq<id>_refine.json` of
+`configs/mini_batch8_wide_jitter_fullres_ft_refine_online.py` and the frozen ones from
+`frozen_refine_<preset>_<id>_metrics.json` beside them (`jaxvo adapt --online none --set
+adapt.refine_levels=1`); and the frozen, naive (where `--naive` was run) and meta online rows
 with refinement over three pyramid levels from `online_rate_seq<id>_refine3.json` of
-`configs/mini_batch8_wide_jitter_fullres_ft_refine3_online.py` (the shipped model since the eighth
-session); prints one markdown table and the counts against the targets for each refined row (and the naive online rows with three levels
-where `--naive` was run).
+`configs/mini_batch8_wide_jitter_fullres_ft_refine3_online.py` (the shipped model since the
+eighth session). Prints one markdown table and the counts against the targets for each refined
+meta online row.
 
     python experiments/refine_table.py
 """
@@ -23,12 +23,16 @@ HERE = Path(__file__).resolve().parent
 BASE = HERE / "results" / "mini_batch8_wide_jitter_fullres_ft_online"
 REF = HERE / "results" / "mini_batch8_wide_jitter_fullres_ft_refine_online"
 REF3 = HERE / "results" / "mini_batch8_wide_jitter_fullres_ft_refine3_online"
-FROZEN = HERE / "out" / "mini_batch8_wide_jitter_fullres_ft_refine_online" / "frozen_refine"
 SEQS, PRESETS = ("09", "10", "12", "13"), ("fog", "dusk", "photo")
 
 
 def _summary(path: Path) -> dict:
     return {r["label"]: r["targets"] for r in json.loads(path.read_text())["summary"]} if path.exists() else {}
+
+
+def _row(summary: dict, prefix: str) -> dict | None:
+    """The targets of the row whose label starts with `prefix` (one rate and stride a file)."""
+    return next((v for k, v in summary.items() if k.startswith(prefix)), None)
 
 
 def _cell(targets: dict | None, name: str) -> tuple[float, float, float] | None:
@@ -44,21 +48,17 @@ def main() -> None:
     for seq in SEQS:
         base = _summary(BASE / ("vo_quality.json" if seq == "09" else f"vo_quality_seq{seq}.json"))
         ref = _summary(REF / f"online_rate_seq{seq}_refine.json")
-        meta_ref = next((v for k, v in ref.items() if k.startswith("meta online")), None)
         ref3 = _summary(REF3 / f"online_rate_seq{seq}_refine3.json")
-        meta_ref3 = next((v for k, v in ref3.items() if k.startswith("meta online")), None)
+        meta_ref, meta_ref3, naive_ref3 = _row(ref, "meta online"), _row(ref3, "meta online"), _row(ref3, "naive online")
         for p in PRESETS:
             name = f"town_{p}/{seq}"
             for label, targets in base.items():
                 rows.setdefault(label.replace("learned, ", ""), {})[name] = _cell(targets, name)
             rows.setdefault("meta online + refinement", {})[name] = _cell(meta_ref, name)
             rows.setdefault("frozen + refinement, 3 levels", {})[name] = _cell(ref3.get("frozen"), name)
-            naive_ref3 = next((v for k, v in ref3.items() if k.startswith("naive online")), None)
             rows.setdefault("naive online + refinement, 3 levels", {})[name] = _cell(naive_ref3, name)
             rows.setdefault("meta online + refinement, 3 levels", {})[name] = _cell(meta_ref3, name)
-            m = FROZEN / f"town_{p}_{seq}" / "metrics.json"
-            if not m.exists():  # the copy kept with the results
-                m = REF / f"frozen_refine_town_{p}_{seq}_metrics.json"
+            m = REF / f"frozen_refine_town_{p}_{seq}_metrics.json"
             if m.exists():
                 d = json.loads(m.read_text())
                 frozen = rows.get("frozen", {}).get(name)  # refinement leaves the depth as it is
@@ -101,6 +101,7 @@ def _counts(rows: dict, names: list[str], suffix: str) -> None:
     better = sum(mr[n][0] < m[n][0] for n in done), sum(mr[n][1] < m[n][1] for n in done)
     print(f"refinement{suffix} better than without (meta online): t_err {better[0]} / {len(done)}, "
           f"r_err {better[1]} / {len(done)}")
+
 
 if __name__ == "__main__":
     main()
