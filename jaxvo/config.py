@@ -95,6 +95,14 @@ class LossConfig:
     # 2019, weight 0.5 there): the normalised difference of each pair's depths through the
     # predicted pose, which ties the translation's scale from pair to pair (0: off).
     lambda_gc: float = 0.0
+    # A pose prior per pair, the window's `pose_prior` (B, N - 1, 4, 4) where `prior_known`
+    # (B, N - 1) is 1: at run time the refined poses of earlier windows, fed back by
+    # `adapt.refine_distill` / `adapt.refine_warp` (not the paper's). `lambda_p` weighs a
+    # smooth-L1 pull of the network's pose toward it (jaxvo/losses/pose_prior.py); with
+    # `prior_warp` the view synthesis of those pairs warps with the prior (a constant) instead of
+    # the network's pose, so that the depth and the mask learn under the refined pose.
+    lambda_p: float = 0.0
+    prior_warp: bool = False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -193,6 +201,13 @@ class AdaptConfig:
     refine_levels: int = 0
     refine_iters: int = 8
     refine_lateral: bool = False
+    # Feedback of the refined poses into the adaptation (needs refine_levels > 0): each pair's
+    # refined pose becomes that pair's prior in the later windows that contain it (with stride
+    # s, the first N - 1 - s pairs of a window and all of the meta rule's D_i), as
+    # `loss.lambda_p += refine_distill` and `loss.prior_warp |= refine_warp` at run time. 0 /
+    # False: off, the refinement only changes the poses written.
+    refine_distill: float = 0.0
+    refine_warp: bool = False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -387,7 +402,7 @@ def validate(cfg: Config) -> Config:
     need(m.norm_eps > 0, "model.norm_eps", m.norm_eps, "a positive epsilon")
     need(0.0 <= lo.alpha_s <= 1.0, "loss.alpha_s", lo.alpha_s, "a weight in [0, 1]")
     need(lo.ssim_window >= 1 and lo.ssim_window % 2 == 1, "loss.ssim_window", lo.ssim_window, "an odd size >= 1")
-    for field in ("lambda_a", "lambda_r", "lambda_m", "lambda_e", "lambda_gc"):
+    for field in ("lambda_a", "lambda_r", "lambda_m", "lambda_e", "lambda_gc", "lambda_p"):
         need(getattr(lo, field) >= 0, f"loss.{field}", getattr(lo, field), "a weight >= 0")
     need(not (lo.min_reprojection and lo.use_mask), "loss.min_reprojection", lo.min_reprojection,
          "False with loss.use_mask=True (the minimum over both neighbours replaces MaskNet's mask: "
@@ -430,6 +445,9 @@ def validate(cfg: Config) -> Config:
          "adapt.refine_levels", a.refine_levels,
          f"at most as many levels as halve {m.height}x{m.width} exactly (H and W divisible by 2^(levels - 1))")
     need(isinstance(a.refine_iters, int) and a.refine_iters >= 1, "adapt.refine_iters", a.refine_iters, "an integer >= 1")
+    need(a.refine_distill >= 0, "adapt.refine_distill", a.refine_distill, "a weight >= 0")
+    need(a.refine_levels > 0 or not (a.refine_distill > 0 or a.refine_warp), "adapt.refine_distill / refine_warp",
+         (a.refine_distill, a.refine_warp), "off (0 / False) with adapt.refine_levels=0: they feed back refined poses")
     return cfg
 
 

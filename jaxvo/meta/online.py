@@ -84,14 +84,27 @@ class OnlineState(NamedTuple):
 
 
 def run_time_config(cfg: Config) -> Config:
-    """The config online adaptation runs: the pretraining loss plus the run-time epipolar term.
+    """The config online adaptation runs: the pretraining loss plus the run-time terms.
 
-    `loss.lambda_e` becomes `loss.lambda_e + adapt.lambda_e`; everything else is `cfg`. The
+    `loss.lambda_e` becomes `loss.lambda_e + adapt.lambda_e`; where the refined poses are fed
+    back (`feeds_back`), `loss.lambda_p` gains `adapt.refine_distill` and `loss.prior_warp`
+    `adapt.refine_warp`; everything else is `cfg`. The
     online state, the step and the host's matcher (`jaxvo.run.adapt`) all read this one.
     """
-    if cfg.adapt.lambda_e <= 0:
+    a, lo = cfg.adapt, cfg.loss
+    if a.lambda_e <= 0 and not feeds_back(cfg):
         return cfg
-    return dataclasses.replace(cfg, loss=dataclasses.replace(cfg.loss, lambda_e=cfg.loss.lambda_e + cfg.adapt.lambda_e))
+    return dataclasses.replace(cfg, loss=dataclasses.replace(
+        lo, lambda_e=lo.lambda_e + a.lambda_e, lambda_p=lo.lambda_p + a.refine_distill,
+        prior_warp=lo.prior_warp or bool(a.refine_warp)))
+
+
+def feeds_back(cfg: Config) -> bool:
+    """Whether the refined poses are fed back into the adaptation (`adapt.refine_distill` /
+    `adapt.refine_warp`, with `adapt.refine_levels > 0`): then every rule's state keeps the
+    refined poses of the latest window (`OnlineState.prev['pose_prior']`)."""
+    a = cfg.adapt
+    return a.refine_levels > 0 and (a.refine_distill > 0 or bool(a.refine_warp))
 
 
 def feature_beta(cfg: Config) -> float:
@@ -180,6 +193,10 @@ def init_online_state(params, source_stats: dict, cfg: Config, *, online: str) -
         if cfg.loss.lambda_e > 0:
             prev["matches"] = jnp.zeros((1, m.window_len - 1, cfg.loss.epipolar_matches, 4), jnp.float32)
             prev["match_weight"] = jnp.zeros((1, m.window_len - 1, cfg.loss.epipolar_matches), jnp.float32)
+    if feeds_back(cfg):  # the refined poses of the latest window's pairs (none known yet)
+        p = m.window_len - 1
+        prev["pose_prior"] = jnp.broadcast_to(jnp.eye(4, dtype=jnp.float32), (1, p, 4, 4))
+        prev["prior_known"] = jnp.zeros((1, p), jnp.float32)
     state = OnlineState(params, opt_state, initial_state(source_stats, cfg, 1), prev,
                         jnp.zeros((), jnp.int32), jnp.zeros((), jnp.int32))
     # Fresh, distinct buffers: the step donates its state, and neither the caller's params nor
@@ -355,17 +372,38 @@ def refine_outputs(window: dict, out: dict, a: AdaptConfig, *, pairs: int | None
     return {**out, "T_prev_cur": jnp.concatenate([T[:-k], new])}
 
 
-def _refining(step: Callable, a: AdaptConfig, pairs: int | None) -> Callable:
+def _refining(step: Callable, a: AdaptConfig, pairs: int | None, stride: int, feedback: bool) -> Callable:
     """`step` whose written poses go through `refine_outputs`: every pair on the first window
-    (which writes all N - 1), the newest `pairs` afterwards (the only ones written; None: all)."""
+    (which writes all N - 1), the newest `pairs` afterwards (the only ones written; None: all).
+
+    With `feedback` the refined poses also go back into the adaptation: `state.prev` keeps the
+    latest window's refined poses (`pose_prior` `(1, N - 1, 4, 4)`, `prior_known`), and the
+    next window, `stride` frames on, gets those of the pairs it shares as its prior (its first
+    N - 1 - stride pairs; its newest are unknown). The meta rule's D_i is the previous window,
+    whose pairs are then all known (the step keeps the window as D_i and this sets its prior).
+    """
     @functools.wraps(step)
     def refined(state, window):
         first = state.step == 0
+        if feedback:
+            buf, known = state.prev["pose_prior"], state.prev["prior_known"]
+            eye = jnp.broadcast_to(jnp.eye(4, dtype=buf.dtype), (1, stride, 4, 4))
+            window = {**window, "pose_prior": jnp.concatenate([buf[:, stride:], eye], axis=1),
+                      "prior_known": jnp.concatenate([known[:, stride:], jnp.zeros((1, stride), known.dtype)], axis=1)}
         state, out = step(state, window)
         if pairs is None:
-            return state, refine_outputs(window, out, a)
-        return state, jax.lax.cond(first, lambda o: refine_outputs(window, o, a),
-                                   lambda o: refine_outputs(window, o, a, pairs=pairs), out)
+            out = refine_outputs(window, out, a)
+        else:
+            out = jax.lax.cond(first, lambda o: refine_outputs(window, o, a),
+                               lambda o: refine_outputs(window, o, a, pairs=pairs), out)
+        if feedback:  # this window's refined poses: the newest `stride` now, the older ones earlier
+            T = jax.lax.stop_gradient(out["T_prev_cur"])[None]
+            T = jnp.where(first, T, jnp.concatenate([window["pose_prior"][:, :-stride], T[:, -stride:]], axis=1))
+            finite = jnp.all(jnp.isfinite(T), axis=(-2, -1)).astype(state.prev["prior_known"].dtype)
+            prev = {**state.prev, "pose_prior": jnp.where(finite[..., None, None] > 0, T, jnp.eye(4, dtype=T.dtype)),
+                    "prior_known": finite}
+            state = state._replace(prev=prev)
+        return state, out
     return refined
 
 
@@ -398,7 +436,7 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
     functools.update_wrapper(body, body.func)
     if cfg.adapt.refine_levels:
         s = adapt_stride(cfg)  # pairs written per window after the first
-        body = _refining(body, cfg.adapt, s if s < cfg.model.window_len - 1 else None)
+        body = _refining(body, cfg.adapt, s if s < cfg.model.window_len - 1 else None, s, feeds_back(cfg))
     # chex counts traces per (definition stack, source, name), fixed when it wraps: a unique name
     # then makes the count per step object, so several steps (modes, configs) may live in one
     # process. The wrapper is renamed afterwards to the mode alone; `aot.cached` then names each

@@ -22,6 +22,7 @@ from jaxvo.geometry import inverse, inverse_warp, pose_vec_to_matrix, scale_intr
 from jaxvo.losses import ScaleTerms, self_supervised_loss
 from jaxvo.losses.depth_consistency import depth_consistency_loss
 from jaxvo.losses.epipolar import epipolar_loss
+from jaxvo.losses.pose_prior import pose_prior_loss
 from jaxvo.nets import model
 
 
@@ -86,7 +87,9 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
         state: stream state before the window.
         window: `images` `(B, N, H, W, 3)` in [0, 1] and `K` `(B, 3, 3)` at that resolution;
             with `loss.lambda_e > 0` also `matches` `(B, N - 1, M, 4)` and `match_weight`
-            `(B, N - 1, M)` of every pair (jaxvo/classical/correspondences.py).
+            `(B, N - 1, M)` of every pair (jaxvo/classical/correspondences.py); with
+            `loss.lambda_p > 0` or `loss.prior_warp` also `pose_prior` `(B, N - 1, 4, 4)` and
+            `prior_known` `(B, N - 1)` (online adaptation's refined poses of earlier windows).
         task: the network and static settings (`Task`).
 
     Returns:
@@ -103,7 +106,15 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
                                     downsample=task.model.input_downsample)
     if per_window:
         carry = state.carry
-    T_src_tgt = _pairs(pose_vec_to_matrix(out["pose"]))  # T_{t-1 <- t}, (B (N-1), 4, 4)
+    T_net = _pairs(pose_vec_to_matrix(out["pose"]))  # T_{t-1 <- t}, (B (N-1), 4, 4)
+    prior = task.loss.lambda_p > 0 or task.loss.prior_warp
+    if prior and "pose_prior" not in window:
+        raise ValueError("loss.lambda_p > 0 or loss.prior_warp needs the window's 'pose_prior' and 'prior_known' "
+                         "(online adaptation's adapt.refine_distill / adapt.refine_warp provide them)")
+    T_src_tgt = T_net  # the pose of the view synthesis
+    if task.loss.prior_warp:  # the known pairs warp with their prior, a constant
+        known = _pairs(window["prior_known"])[:, None, None] > 0
+        T_src_tgt = jnp.where(known, jax.lax.stop_gradient(_pairs(window["pose_prior"])), T_net)
 
     pyramid, warped_full = [], None
     for s, depth in enumerate(out["depth"]):
@@ -141,7 +152,7 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
         if "matches" not in window:
             raise ValueError("loss.lambda_e > 0 needs the window's 'matches' and 'match_weight' "
                              "(jaxvo.classical.correspondences.with_matches)")
-        epi = epipolar_loss(T_src_tgt, _pairs(window["matches"]), _pairs(window["match_weight"]),
+        epi = epipolar_loss(T_net, _pairs(window["matches"]), _pairs(window["match_weight"]),
                             pyramid[0][3])  # the full-resolution intrinsics of every pair
         loss = loss + task.loss.lambda_e * epi
         terms = {**terms, "epipolar": epi}
@@ -151,6 +162,10 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
             for (_, _, _, Ks), depth in zip(pyramid, out["depth"])]))
         loss = loss + task.loss.lambda_gc * gc
         terms = {**terms, "depth_consistency": gc}
+    if task.loss.lambda_p > 0:
+        pp = pose_prior_loss(_pairs(out["pose"]), _pairs(window["pose_prior"]), _pairs(window["prior_known"]))
+        loss = loss + task.loss.lambda_p * pp
+        terms = {**terms, "pose_prior": pp}
     aux = {"state": StreamState(stats, carry), "pose": out["pose"], "depth": out["depth"][0],
            "observed": observed, "terms": terms}
     return loss, aux

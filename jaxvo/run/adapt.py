@@ -228,7 +228,7 @@ def _cut_pose_files(out_dir: Path, count: int) -> np.ndarray:
 def run_settings(cfg: Config, online: str) -> dict:
     """The settings of a run that decide its poses, as `metrics.json` records them: the config's
     name, size, window, stride, the update rule and its rates, alignment, and the run-time loss's
-    epipolar weight, and the pose refinement."""
+    epipolar weight, and the pose refinement and its feedback."""
     rule = RULES[online]
     return {"config": cfg.name, "size": [cfg.model.height, cfg.model.width], "window_len": cfg.model.window_len,
             "stride": adapt_stride(cfg), "lr": cfg.adapt.lr, "optimizer": cfg.adapt.optimizer if rule.learns else None,
@@ -237,7 +237,9 @@ def run_settings(cfg: Config, online: str) -> dict:
             "lambda_e": run_time_config(cfg).loss.lambda_e, "inner_lr": cfg.meta.inner_lr if rule.two_windows else None,
             "gate": cfg.adapt.gate if rule.two_windows else None, "refine_levels": cfg.adapt.refine_levels,
             "refine_iters": cfg.adapt.refine_iters if cfg.adapt.refine_levels else None,
-            "refine_lateral": cfg.adapt.refine_lateral if cfg.adapt.refine_levels else None}
+            "refine_lateral": cfg.adapt.refine_lateral if cfg.adapt.refine_levels else None,
+            "refine_distill": cfg.adapt.refine_distill if cfg.adapt.refine_levels else None,
+            "refine_warp": cfg.adapt.refine_warp if cfg.adapt.refine_levels else None}
 
 
 def _matcher(cfg: Config):

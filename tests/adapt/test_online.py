@@ -457,3 +457,36 @@ def test_refinement_at_stride_one_refines_the_pairs_each_window_writes(adapt, tm
     rel_plain = np.linalg.inv(plain[:-1]) @ plain[1:]
     changed = np.abs(rel - rel_plain).max(axis=(1, 2)) > 1e-7
     assert changed[0] and changed[-1], changed
+
+
+def test_refined_poses_feed_back_as_the_next_windows_prior(world, steps):
+    """`adapt.refine_distill` / `adapt.refine_warp`: after each window the state keeps that
+    window's refined poses (the newest pair refined now, the older ones when they were newest);
+    the next window, one frame on, gets the pairs it shares as its known prior, and the meta
+    rule's D_i all of its pairs. The first window knows no prior, so its loss is the plain
+    refined run's; a later one's differs. Traced once."""
+    base = config.override(CFG, ["adapt.stride=1", "adapt.refine_levels=1", "adapt.refine_iters=2"])
+    cfg = config.override(base, ["adapt.refine_distill=1.0", "adapt.refine_warp=True"])
+    assert run_time_config(cfg).loss.lambda_p == 1.0 and run_time_config(cfg).loss.prior_warp
+    step, plain = steps("meta", True, cfg), steps("meta", True, base)
+    state = init_online_state(world.params, world.stats, cfg, online="meta")
+    plain_state = init_online_state(world.params, world.stats, base, online="meta")
+    assert "pose_prior" not in plain_state.prev and not np.any(state.prev["prior_known"])
+    outs, losses, prev_buf = [], [], None
+    for k in range(3):
+        w = _window(world.seq, k)
+        state, out = step(state, w)
+        plain_state, plain_out = plain(plain_state, w)
+        outs.append(np.asarray(out["T_prev_cur"]))
+        losses.append((float(out["loss"]), float(plain_out["loss"])))
+        buf = np.asarray(state.prev["pose_prior"][0])
+        np.testing.assert_array_equal(np.asarray(state.prev["prior_known"]), 1.0)
+        if k == 0:  # all pairs refined on the first window
+            np.testing.assert_array_equal(buf, outs[0])
+        else:  # the older pairs as refined when they were newest, the newest now
+            np.testing.assert_array_equal(buf[:-1], prev_buf[1:])
+            np.testing.assert_array_equal(buf[-1], outs[k][-1])
+        np.testing.assert_array_equal(np.asarray(state.prev["images"]), np.asarray(w["images"]))  # D_i
+        prev_buf = buf
+    np.testing.assert_allclose(losses[0][0], losses[0][1], rtol=1e-6)  # nothing known yet
+    assert abs(losses[2][0] - losses[2][1]) > 1e-7, losses
