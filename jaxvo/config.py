@@ -205,9 +205,13 @@ class AdaptConfig:
     # refined pose becomes that pair's prior in the later windows that contain it (with stride
     # s, the first N - 1 - s pairs of a window and all of the meta rule's D_i), as
     # `loss.lambda_p += refine_distill` and `loss.prior_warp |= refine_warp` at run time. 0 /
-    # False: off, the refinement only changes the poses written.
+    # False: off, the refinement only changes the poses written. `refine_prior_on` says which
+    # windows get the prior: "all" (every later window that contains the pair) or "d_i" (the
+    # meta rule's inner window D_i only; the outer D_{i+1} and the naive rule's window learn
+    # from the network's own poses).
     refine_distill: float = 0.0
     refine_warp: bool = False
+    refine_prior_on: str = "all"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -356,6 +360,7 @@ _CHOICES = {
     ("adapt", "online"): ONLINE_MODES,
     ("adapt", "optimizer"): OPTIMIZERS,
     ("adapt", "gate"): GATES,
+    ("adapt", "refine_prior_on"): ("all", "d_i"),
 }
 
 

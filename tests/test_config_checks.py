@@ -22,6 +22,11 @@ BAD = [
     ("adapt.refine_levels=-1", "adapt.refine_levels=-1: expected an integer >= 0 (0: off)"),
     ("adapt.refine_levels=9", "adapt.refine_levels=9: expected at most as many levels as halve"),
     ("adapt.refine_iters=0", "adapt.refine_iters=0: expected an integer >= 1"),
+    ("adapt.refine_distill=-1", "adapt.refine_distill=-1.0: expected a weight >= 0"),
+    ("adapt.refine_warp=True", "adapt.refine_distill / refine_warp=(0.0, True): expected off (0 / False) with "
+                               "adapt.refine_levels=0"),
+    ("adapt.refine_prior_on=d_j", "adapt.refine_prior_on='d_j': expected one of 'all', 'd_i'"),
+    ("loss.lambda_p=-1", "loss.lambda_p=-1.0: expected a weight >= 0"),
     ("meta.inner_lr=-1e-4", "meta.inner_lr=-0.0001: expected a rate >= 0"),
     ("meta.beta=1.5", "meta.beta=1.5: expected a rate in [0, 1]"),
     ("meta.beta=-0.1", "meta.beta=-0.1"),

@@ -357,30 +357,36 @@ RULES: dict[str, Rule] = {
 assert tuple(RULES) == MODES, "jaxvo.modes.ONLINE_MODES must name the rules of RULES, in order"
 
 
-def refine_outputs(window: dict, out: dict, a: AdaptConfig, *, pairs: int | None = None) -> dict:
+def refine_outputs(window: dict, out: dict, a: AdaptConfig, *, start=0) -> dict:
     """`out` with its relative poses refined by direct photometric alignment (`adapt.refine_*`,
     `jaxvo.geometry.refine`): pair j's target is frame j + 1 with the depth of the forward the
-    poses came from, its source frame j, at the window's (the loss's) resolution. `pairs`
-    (static): only the newest that many pairs, the others left as they are (None: all)."""
+    poses came from, its source frame j, at the window's (the loss's) resolution. Only the pairs
+    from `start` (an int, traced or not) on are refined, the others left as they are: one pair
+    at a time in a `fori_loop`, so the refinement is compiled once whatever the count."""
     images, K = window["images"][0], window["K"][0]
     depth = out["depth"][..., None]
     T = jax.lax.stop_gradient(out["T_prev_cur"])
-    k = T.shape[0] if pairs is None else pairs
     refine = functools.partial(refine_pose, levels=a.refine_levels, iters=a.refine_iters,
                                translation=(bool(a.refine_lateral), True, True))
-    new = jax.vmap(refine, in_axes=(0, 0, 0, 0, None))(images[-k:], images[-k - 1:-1], depth[-k:], T[-k:], K)
-    return {**out, "T_prev_cur": jnp.concatenate([T[:-k], new])}
+
+    def body(j, T):
+        return T.at[j].set(refine(images[j + 1], images[j], depth[j + 1], T[j], K))
+
+    return {**out, "T_prev_cur": jax.lax.fori_loop(start, T.shape[0], body, T)}
 
 
-def _refining(step: Callable, a: AdaptConfig, pairs: int | None, stride: int, feedback: bool) -> Callable:
+def _refining(step: Callable, a: AdaptConfig, pairs: int | None, stride: int, feedback: bool,
+              current: bool = True) -> Callable:
     """`step` whose written poses go through `refine_outputs`: every pair on the first window
-    (which writes all N - 1), the newest `pairs` afterwards (the only ones written; None: all).
+    (which writes all N - 1), the newest `pairs` afterwards (the only ones written; None: all;
+    one compiled refinement either way).
 
     With `feedback` the refined poses also go back into the adaptation: `state.prev` keeps the
     latest window's refined poses (`pose_prior` `(1, N - 1, 4, 4)`, `prior_known`), and the
     next window, `stride` frames on, gets those of the pairs it shares as its prior (its first
-    N - 1 - stride pairs; its newest are unknown). The meta rule's D_i is the previous window,
-    whose pairs are then all known (the step keeps the window as D_i and this sets its prior).
+    N - 1 - stride pairs; its newest are unknown; none with `current=False`). The meta rule's
+    D_i is the previous window, whose pairs are then all known (the step keeps the window as D_i
+    and this sets its prior).
     """
     @functools.wraps(step)
     def refined(state, window):
@@ -389,13 +395,11 @@ def _refining(step: Callable, a: AdaptConfig, pairs: int | None, stride: int, fe
             buf, known = state.prev["pose_prior"], state.prev["prior_known"]
             eye = jnp.broadcast_to(jnp.eye(4, dtype=buf.dtype), (1, stride, 4, 4))
             window = {**window, "pose_prior": jnp.concatenate([buf[:, stride:], eye], axis=1),
-                      "prior_known": jnp.concatenate([known[:, stride:], jnp.zeros((1, stride), known.dtype)], axis=1)}
+                      "prior_known": jnp.concatenate([known[:, stride:], jnp.zeros((1, stride), known.dtype)], axis=1)
+                      * float(current)}
         state, out = step(state, window)
-        if pairs is None:
-            out = refine_outputs(window, out, a)
-        else:
-            out = jax.lax.cond(first, lambda o: refine_outputs(window, o, a),
-                               lambda o: refine_outputs(window, o, a, pairs=pairs), out)
+        n_pairs = out["T_prev_cur"].shape[0]
+        out = refine_outputs(window, out, a, start=0 if pairs is None else jnp.where(first, 0, n_pairs - pairs))
         if feedback:  # this window's refined poses: the newest `stride` now, the older ones earlier
             T = jax.lax.stop_gradient(out["T_prev_cur"])[None]
             T = jnp.where(first, T, jnp.concatenate([window["pose_prior"][:, :-stride], T[:, -stride:]], axis=1))
@@ -436,7 +440,8 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
     functools.update_wrapper(body, body.func)
     if cfg.adapt.refine_levels:
         s = adapt_stride(cfg)  # pairs written per window after the first
-        body = _refining(body, cfg.adapt, s if s < cfg.model.window_len - 1 else None, s, feeds_back(cfg))
+        body = _refining(body, cfg.adapt, s if s < cfg.model.window_len - 1 else None, s, feeds_back(cfg),
+                         current=cfg.adapt.refine_prior_on == "all")
     # chex counts traces per (definition stack, source, name), fixed when it wraps: a unique name
     # then makes the count per step object, so several steps (modes, configs) may live in one
     # process. The wrapper is renamed afterwards to the mode alone; `aot.cached` then names each

@@ -446,7 +446,7 @@ def test_refinement_changes_only_the_written_poses(adapt, world, tmp_path):
 
 def test_refinement_at_stride_one_refines_the_pairs_each_window_writes(adapt, tmp_path):
     """At stride 1 the first window writes all N - 1 pairs and refines them all; later windows
-    refine only their newest pair (`jax.lax.cond` on the window count). Every frame gets a finite
+    refine only their newest pair (a `fori_loop` from a start set by the window count). Every frame gets a finite
     pose, and the refined poses differ from the unrefined ones from the first pair on."""
     plain_cfg = config.override(CFG, ["adapt.stride=1"])
     cfg = config.override(plain_cfg, ["adapt.refine_levels=1", "adapt.refine_iters=2"])
@@ -490,3 +490,25 @@ def test_refined_poses_feed_back_as_the_next_windows_prior(world, steps):
         prev_buf = buf
     np.testing.assert_allclose(losses[0][0], losses[0][1], rtol=1e-6)  # nothing known yet
     assert abs(losses[2][0] - losses[2][1]) > 1e-7, losses
+
+
+def test_refined_prior_on_d_i_leaves_the_current_window_to_the_networks_poses(world, steps):
+    """`adapt.refine_prior_on=d_i`: only the meta rule's D_i gets the refined poses, so the naive
+    rule, which has no D_i, learns exactly as without feedback; with "all" its window's older
+    pair warps with its refined pose, and the updates differ."""
+    base = config.override(CFG, ["adapt.stride=1", "adapt.refine_levels=1", "adapt.refine_iters=2"])
+    d_i = config.override(base, ["adapt.refine_warp=True", "adapt.refine_prior_on=d_i"])
+    every = config.override(base, ["adapt.refine_warp=True"])
+    states = {c: init_online_state(world.params, world.stats, c, online="naive") for c in (base, d_i, every)}
+    losses = {c: [] for c in states}
+    for k in range(3):
+        w = _window(world.seq, k)
+        for c in states:
+            states[c], out = steps("naive", False, c)(states[c], w)
+            losses[c].append(float(out["loss"]))
+    np.testing.assert_allclose(losses[d_i], losses[base], rtol=1e-6)
+    np.testing.assert_allclose(losses[every][0], losses[base][0], rtol=1e-6)
+    assert np.abs(np.subtract(losses[every][1:], losses[base][1:])).max() > 1e-5 * abs(losses[base][1])
+    flat = lambda c: np.concatenate([np.ravel(x) for x in jax.tree.leaves(states[c].params)])
+    np.testing.assert_allclose(flat(d_i), flat(base), rtol=1e-5, atol=1e-7)
+    assert np.abs(flat(every) - flat(base)).max() > 1e-5
