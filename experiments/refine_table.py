@@ -8,8 +8,10 @@ one-level refinement from `online_rate_seq<id>_refine.json` of
 adapt.refine_levels=1`); and the frozen, naive (where `--naive` was run) and meta online rows
 with refinement over three pyramid levels from `online_rate_seq<id>_refine3.json` of
 `configs/mini_batch8_wide_jitter_fullres_ft_refine3_online.py` (the shipped model since the
-eighth session). Prints one markdown table and the counts against the targets for each refined
-meta online row.
+eighth session); and the meta online row whose refined poses are fed back into the inner step's
+D_i (`adapt.refine_warp`, `adapt.refine_prior_on=d_i`, ninth session) from
+`online_rate_seq<id>_warp_di.json` of `configs/mini_batch8_wide_jitter_fullres_ft_refine3_warp_online.py`.
+Prints one markdown table and the counts against the targets for each refined meta online row.
 
     python experiments/refine_table.py
 """
@@ -23,6 +25,8 @@ HERE = Path(__file__).resolve().parent
 BASE = HERE / "results" / "mini_batch8_wide_jitter_fullres_ft_online"
 REF = HERE / "results" / "mini_batch8_wide_jitter_fullres_ft_refine_online"
 REF3 = HERE / "results" / "mini_batch8_wide_jitter_fullres_ft_refine3_online"
+WARP = HERE / "results" / "mini_batch8_wide_jitter_fullres_ft_refine3_warp_online"
+FED = "meta online + refinement, 3 levels, fed back to D_i"
 SEQS, PRESETS = ("09", "10", "12", "13"), ("fog", "dusk", "photo")
 
 
@@ -49,6 +53,7 @@ def main() -> None:
         base = _summary(BASE / ("vo_quality.json" if seq == "09" else f"vo_quality_seq{seq}.json"))
         ref = _summary(REF / f"online_rate_seq{seq}_refine.json")
         ref3 = _summary(REF3 / f"online_rate_seq{seq}_refine3.json")
+        fed = _row(_summary(WARP / f"online_rate_seq{seq}_warp_di.json"), "meta online")
         meta_ref, meta_ref3, naive_ref3 = _row(ref, "meta online"), _row(ref3, "meta online"), _row(ref3, "naive online")
         for p in PRESETS:
             name = f"town_{p}/{seq}"
@@ -58,6 +63,7 @@ def main() -> None:
             rows.setdefault("frozen + refinement, 3 levels", {})[name] = _cell(ref3.get("frozen"), name)
             rows.setdefault("naive online + refinement, 3 levels", {})[name] = _cell(naive_ref3, name)
             rows.setdefault("meta online + refinement, 3 levels", {})[name] = _cell(meta_ref3, name)
+            rows.setdefault(FED, {})[name] = _cell(fed, name)
             m = REF / f"frozen_refine_town_{p}_{seq}_metrics.json"
             if m.exists():
                 d = json.loads(m.read_text())
@@ -67,7 +73,7 @@ def main() -> None:
                                                               "meta online", "meta online + refinement",
                                                               "frozen + refinement, 3 levels",
                                                               "naive online + refinement, 3 levels",
-                                                              "meta online + refinement, 3 levels"]
+                                                              "meta online + refinement, 3 levels", FED]
     print("| seq | row | fog | dusk | photo |\n|---|---|---|---|---|")
     for seq in SEQS:
         for label in order:
@@ -76,13 +82,14 @@ def main() -> None:
                    for c in cells]
             print(f"| {seq} | {label} | " + " | ".join(fmt) + " |")
     names = [f"town_{p}/{s}" for s in SEQS for p in PRESETS]
-    for suffix in ("", ", 3 levels"):
-        _counts(rows, names, suffix)
+    for suffix, frozen in (("", ""), (", 3 levels", ", 3 levels"), (", 3 levels, fed back to D_i", ", 3 levels")):
+        _counts(rows, names, suffix, frozen)
 
 
-def _counts(rows: dict, names: list[str], suffix: str) -> None:
-    """The targets' counts of the meta online row refined as `suffix` says."""
-    mr, m, fr = rows[f"meta online + refinement{suffix}"], rows["meta online"], rows.get(f"frozen + refinement{suffix}", {})
+def _counts(rows: dict, names: list[str], suffix: str, frozen: str) -> None:
+    """The targets' counts of the meta online row refined as `suffix` says, against the frozen
+    row refined as `frozen` says."""
+    mr, m, fr = rows[f"meta online + refinement{suffix}"], rows["meta online"], rows.get(f"frozen + refinement{frozen}", {})
     done = [n for n in names if mr.get(n)]
     if not done:
         return
@@ -95,7 +102,7 @@ def _counts(rows: dict, names: list[str], suffix: str) -> None:
         r_only = sum(mr[n][1] < c[n][1] for n in done if c.get(n))
         print(f"below {label} in both: {both} / {len(done)}; in r_err: {r_only}")
     f_done = [n for n in done if fr.get(n)]
-    print(f"meta + refinement{suffix} <= 0.7x frozen + refinement{suffix} t_err: "
+    print(f"meta + refinement{suffix} <= 0.7x frozen + refinement{frozen} t_err: "
           f"{sum(mr[n][0] <= 0.7 * fr[n][0] for n in f_done)} / {len(f_done)}; "
           f"<= 0.7x frozen (unrefined): {sum(mr[n][0] <= 0.7 * rows['frozen'][n][0] for n in done)} / {len(done)}")
     better = sum(mr[n][0] < m[n][0] for n in done), sum(mr[n][1] < m[n][1] for n in done)

@@ -42,6 +42,13 @@ the previous parameters and optimizer state (`jnp.where` inside the step) and is
 `OnlineState.skips`; a non-finite stream state keeps the previous one. On the host a non-finite
 relative pose is replaced by the last finite one and counted.
 
+With `adapt.refine_levels > 0` each written pose is refined by direct alignment after the step
+(`refine_outputs`). With `adapt.refine_warp` / `adapt.refine_distill` the refined poses are fed
+back: the state keeps the latest window's (`prev['pose_prior']`), and a later window that
+contains a refined pair learns with it as that pair's prior (`loss.prior_warp`: the warp's pose;
+`loss.lambda_p`: a pull of PoseNet toward it), in every such window or, with
+`adapt.refine_prior_on = "d_i"`, only in the meta rule's inner window D_i.
+
 One jit site per mode (`make_step`), traced once (`chex.assert_max_traces`); the online state
 is donated, so memory stays flat. This module holds the pure steps only; the host loop over a
 sequence (prefetch, pose files, checkpoints, metrics) is `jaxvo.run.adapt.adapt_sequence`.
@@ -357,29 +364,25 @@ RULES: dict[str, Rule] = {
 assert tuple(RULES) == MODES, "jaxvo.modes.ONLINE_MODES must name the rules of RULES, in order"
 
 
-def refine_outputs(window: dict, out: dict, a: AdaptConfig, *, start=0) -> dict:
+def refine_outputs(window: dict, out: dict, a: AdaptConfig, *, pairs: int | None = None) -> dict:
     """`out` with its relative poses refined by direct photometric alignment (`adapt.refine_*`,
     `jaxvo.geometry.refine`): pair j's target is frame j + 1 with the depth of the forward the
-    poses came from, its source frame j, at the window's (the loss's) resolution. Only the pairs
-    from `start` (an int, traced or not) on are refined, the others left as they are: one pair
-    at a time in a `fori_loop`, so the refinement is compiled once whatever the count."""
+    poses came from, its source frame j, at the window's (the loss's) resolution. `pairs`
+    (static): only the newest that many pairs, the others left as they are (None: all)."""
     images, K = window["images"][0], window["K"][0]
     depth = out["depth"][..., None]
     T = jax.lax.stop_gradient(out["T_prev_cur"])
+    k = T.shape[0] if pairs is None else pairs
     refine = functools.partial(refine_pose, levels=a.refine_levels, iters=a.refine_iters,
                                translation=(bool(a.refine_lateral), True, True))
-
-    def body(j, T):
-        return T.at[j].set(refine(images[j + 1], images[j], depth[j + 1], T[j], K))
-
-    return {**out, "T_prev_cur": jax.lax.fori_loop(start, T.shape[0], body, T)}
+    new = jax.vmap(refine, in_axes=(0, 0, 0, 0, None))(images[-k:], images[-k - 1:-1], depth[-k:], T[-k:], K)
+    return {**out, "T_prev_cur": jnp.concatenate([T[:-k], new])}
 
 
 def _refining(step: Callable, a: AdaptConfig, pairs: int | None, stride: int, feedback: bool,
               current: bool = True) -> Callable:
     """`step` whose written poses go through `refine_outputs`: every pair on the first window
-    (which writes all N - 1), the newest `pairs` afterwards (the only ones written; None: all;
-    one compiled refinement either way).
+    (which writes all N - 1), the newest `pairs` afterwards (the only ones written; None: all).
 
     With `feedback` the refined poses also go back into the adaptation: `state.prev` keeps the
     latest window's refined poses (`pose_prior` `(1, N - 1, 4, 4)`, `prior_known`), and the
@@ -398,8 +401,11 @@ def _refining(step: Callable, a: AdaptConfig, pairs: int | None, stride: int, fe
                       "prior_known": jnp.concatenate([known[:, stride:], jnp.zeros((1, stride), known.dtype)], axis=1)
                       * float(current)}
         state, out = step(state, window)
-        n_pairs = out["T_prev_cur"].shape[0]
-        out = refine_outputs(window, out, a, start=0 if pairs is None else jnp.where(first, 0, n_pairs - pairs))
+        if pairs is None:
+            out = refine_outputs(window, out, a)
+        else:
+            out = jax.lax.cond(first, lambda o: refine_outputs(window, o, a),
+                               lambda o: refine_outputs(window, o, a, pairs=pairs), out)
         if feedback:  # this window's refined poses: the newest `stride` now, the older ones earlier
             T = jax.lax.stop_gradient(out["T_prev_cur"])[None]
             T = jnp.where(first, T, jnp.concatenate([window["pose_prior"][:, :-stride], T[:, -stride:]], axis=1))

@@ -446,7 +446,7 @@ def test_refinement_changes_only_the_written_poses(adapt, world, tmp_path):
 
 def test_refinement_at_stride_one_refines_the_pairs_each_window_writes(adapt, tmp_path):
     """At stride 1 the first window writes all N - 1 pairs and refines them all; later windows
-    refine only their newest pair (a `fori_loop` from a start set by the window count). Every frame gets a finite
+    refine only their newest pair (`jax.lax.cond` on the window count). Every frame gets a finite
     pose, and the refined poses differ from the unrefined ones from the first pair on."""
     plain_cfg = config.override(CFG, ["adapt.stride=1"])
     cfg = config.override(plain_cfg, ["adapt.refine_levels=1", "adapt.refine_iters=2"])
