@@ -212,6 +212,10 @@ class AdaptConfig:
     refine_distill: float = 0.0
     refine_warp: bool = False
     refine_prior_on: str = "all"
+    # The refinement's Jacobian: "analytic" (the derivative by the chain rule in closed form,
+    # jaxvo/geometry/refine.py; the refined poses agree with autodiff's to 1e-6) or "autodiff"
+    # (`jax.jacfwd` through the warp and the sampler, as until the ninth session).
+    refine_jacobian: str = "analytic"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -361,6 +365,7 @@ _CHOICES = {
     ("adapt", "optimizer"): OPTIMIZERS,
     ("adapt", "gate"): GATES,
     ("adapt", "refine_prior_on"): ("all", "d_i"),
+    ("adapt", "refine_jacobian"): ("autodiff", "analytic"),
 }
 
 

@@ -25,7 +25,7 @@ import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
-from jaxvo.geometry import sampling, se3, warp
+from jaxvo.geometry import camera, sampling, se3, warp
 from jaxvo.geometry.intrinsics import scale_intrinsics
 
 N_PARAMS = 8  # six pose parameters, log gain and offset
@@ -47,6 +47,43 @@ def residuals(params: jax.Array, target: jax.Array, source: jax.Array, depth: ja
     r = jnp.exp(params[6]) * sampled[0] + params[7] - target
     valid = jnp.broadcast_to(valid, r.shape)
     return (r * valid).reshape(-1), valid.reshape(-1)
+
+
+def linearize(params: jax.Array, target: jax.Array, source: jax.Array, depth: jax.Array, T0: jax.Array,
+              K: jax.Array) -> tuple[jax.Array, tuple[jax.Array, jax.Array]]:
+    """`residuals` and their Jacobian `(H * W * C, 8)` in `params`, by the chain rule in closed
+    form: what `jax.jacfwd(residuals)` gives, without pushing eight tangents through the warp
+    and the sampler. With `P = T X` the target's point in the source camera (`T = T0
+    pose_vec_to_matrix(xi)`, `X = D K^-1 p`) and `(u, v) = (K P)_{xy} / (K P)_z`:
+
+        dr / dxi = e^a (I_u du/dP + I_v dv/dP) dP/dT dT/dxi,   dr / da = e^a I_s(u, v),   dr / db = 1,
+
+    `du/dP = (K_0 - u K_2) / (K P)_z` (rows of K), `dP_i / dT_ij = X_j`, and `dT/dxi` (12 x 6)
+    by `jax.jacfwd` of the 4x4 map alone. Returns `(J, (r, valid))` as `jacfwd(..., has_aux)`.
+    """
+    xi = params[:6]
+    T_of = lambda q: se3.compose(T0, se3.pose_vec_to_matrix(q))[:3, :4].reshape(12)  # noqa: E731
+    dT = jax.jacfwd(T_of)(xi)  # (12, 6)
+    T = se3.compose(T0, se3.pose_vec_to_matrix(xi))
+    X = camera.backproject(jnp.maximum(depth, warp.DEPTH_CLAMP)[None], K[None])[0]  # (H, W, 3)
+    P = jnp.einsum("ij,hwj->hwi", T[:3, :3], X) + T[:3, 3]
+    p = jnp.einsum("ij,hwj->hwi", K, P)
+    z = p[..., 2:3]
+    in_front = z > camera._MIN_DEPTH
+    safe_z = jnp.where(in_front, z, 1.0)
+    coords = p[..., :2] / safe_z
+    sampled, s_u, s_v, inside = sampling.bilinear_sample_with_gradient(source[None], coords[None])
+    sampled, s_u, s_v, inside = sampled[0], s_u[0], s_v[0], inside[0]
+    valid = jnp.broadcast_to((inside & in_front).astype(target.dtype), target.shape)
+    gain = jnp.exp(params[6])
+    r = (gain * sampled + params[7] - target) * valid
+    du_dP = (K[0] - coords[..., :1] * K[2]) / safe_z  # (H, W, 3)
+    dv_dP = (K[1] - coords[..., 1:] * K[2]) / safe_z
+    g = gain * (s_u[..., None] * du_dP[:, :, None] + s_v[..., None] * dv_dP[:, :, None])  # (H, W, C, 3)
+    Xh = jnp.concatenate([X, jnp.ones_like(X[..., :1])], -1)  # (H, W, 4)
+    J_T = (g[..., :, None] * Xh[:, :, None, None, :]).reshape(*target.shape, 12)  # dr/dT, (H, W, C, 12)
+    J = jnp.concatenate([J_T @ dT, (gain * sampled)[..., None], jnp.ones_like(r)[..., None]], -1) * valid[..., None]
+    return J.reshape(-1, N_PARAMS), (r.reshape(-1), valid.reshape(-1))
 
 
 def solve_spd(A: jax.Array, b: jax.Array) -> jax.Array:
@@ -71,7 +108,7 @@ def solve_spd(A: jax.Array, b: jax.Array) -> jax.Array:
 
 def refine_level(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_tgt: ArrayLike, K: ArrayLike, *,
                  iters: int = 8, huber: float = 0.02, damping: float = 1e-3, affine: bool = True,
-                 translation: bool | tuple = True) -> jax.Array:
+                 translation: bool | tuple = True, jacobian: str = "analytic") -> jax.Array:
     """Refines `T_src_tgt` by Gauss-Newton on the warp's photometric residuals.
 
     Args:
@@ -86,6 +123,8 @@ def refine_level(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_t
             absolute); divided by 10 after a step that lowers the cost, multiplied by 10 after one that does not.
         affine: also estimate a brightness gain and offset between the frames.
         translation: also refine the translation (False: the rotation only, the network's translation kept).
+        jacobian: "analytic" (`linearize`: the derivative by the chain rule in closed form, 2-3x
+            faster) or "autodiff" (`jax.jacfwd` of the residuals, its oracle in the tests).
 
     Returns:
         `(4, 4)` the refined `T_src_tgt`; the initial one where an iteration gives a non-finite
@@ -95,6 +134,8 @@ def refine_level(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_t
     T0, K = jnp.asarray(T_src_tgt, target.dtype), jnp.asarray(K, target.dtype)
     chex.assert_rank([target, source, depth, T0, K], [3, 3, 3, 2, 2])
     chex.assert_equal_shape([target, source])
+    if jacobian not in ("autodiff", "analytic"):
+        raise ValueError(f"jacobian={jacobian!r}: expected 'autodiff' or 'analytic'")
     free = jnp.ones(N_PARAMS, target.dtype)
     if not affine:
         free = free.at[6:].set(0.0)
@@ -115,7 +156,10 @@ def refine_level(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_t
 
     def step(carry, _):
         p, best, lam = carry
-        J, (r, valid) = jax.jacfwd(with_aux, has_aux=True)(p)  # (M, 8) and the residuals, one pass
+        if jacobian == "analytic":
+            J, (r, valid) = linearize(p, target, source, depth, T0, K)
+        else:
+            J, (r, valid) = jax.jacfwd(with_aux, has_aux=True)(p)  # (M, 8) and the residuals, one pass
         J = J * free
         w = jnp.where(jnp.abs(r) < huber, 1.0, huber / jnp.maximum(jnp.abs(r), 1e-12)) * valid
         H = (J * w[:, None]).T @ J

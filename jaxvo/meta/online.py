@@ -374,7 +374,7 @@ def refine_outputs(window: dict, out: dict, a: AdaptConfig, *, pairs: int | None
     T = jax.lax.stop_gradient(out["T_prev_cur"])
     k = T.shape[0] if pairs is None else pairs
     refine = functools.partial(refine_pose, levels=a.refine_levels, iters=a.refine_iters,
-                               translation=(bool(a.refine_lateral), True, True))
+                               translation=(bool(a.refine_lateral), True, True), jacobian=a.refine_jacobian)
     new = jax.vmap(refine, in_axes=(0, 0, 0, 0, None))(images[-k:], images[-k - 1:-1], depth[-k:], T[-k:], K)
     return {**out, "T_prev_cur": jnp.concatenate([T[:-k], new])}
 

@@ -163,3 +163,27 @@ def test_untextured_pair_returns_the_start_finite():
     out = np.asarray(_refine(flat, flat, np.full((*SIZE, 1), 10.0, np.float32), start, K, levels=2, iters=4))
     assert np.all(np.isfinite(out))
     assert _errors(out, start)[0] < 1e-3
+
+
+@pytest.mark.parametrize("fixture", ["analytic", "pair"])
+def test_analytic_jacobian_is_jacfwds(fixture, request):
+    """`linearize` (the chain rule in closed form) against `jax.jacfwd` of the residuals, away
+    from the start (a rotation, a translation, a gain and an offset), and the refined pose with
+    either Jacobian."""
+    from jaxvo.geometry.refine import linearize, residuals
+
+    target, source, depth, T, K = (jnp.asarray(x) for x in request.getfixturevalue(fixture))
+    start = jnp.asarray(_perturbed(np.asarray(T), (0.3, -0.4, 0.2), (0.0, 0.02, -0.05)))
+    p = jnp.asarray([0.002, -0.003, 0.001, 0.0, 0.01, 0.02, 0.05, -0.01], jnp.float32)
+    J, (r, valid) = linearize(p, target, source, depth, start, K)
+    J_ref = jax.jacfwd(lambda q: residuals(q, target, source, depth, start, K)[0])(p)
+    r_ref, valid_ref = residuals(p, target, source, depth, start, K)
+    np.testing.assert_allclose(r, r_ref, atol=1e-6)
+    np.testing.assert_array_equal(valid, valid_ref)
+    np.testing.assert_allclose(J, J_ref, atol=1e-5 * float(jnp.abs(J_ref).max()))
+    kw = dict(levels=2, iters=6, translation=(False, True, True))
+    a = refine_pose(target, source, depth, start, K, jacobian="analytic", **kw)
+    b = refine_pose(target, source, depth, start, K, jacobian="autodiff", **kw)
+    np.testing.assert_allclose(a, b, atol=1e-5)
+    with pytest.raises(ValueError, match="jacobian='hessian'"):
+        refine_pose(target, source, depth, start, K, jacobian="hessian")
