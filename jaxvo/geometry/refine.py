@@ -65,15 +65,13 @@ def linearize(params: jax.Array, target: jax.Array, source: jax.Array, depth: ja
     T_of = lambda q: se3.compose(T0, se3.pose_vec_to_matrix(q))[:3, :4].reshape(12)  # noqa: E731
     dT = jax.jacfwd(T_of)(xi)  # (12, 6)
     T = se3.compose(T0, se3.pose_vec_to_matrix(xi))
-    X = camera.backproject(jnp.maximum(depth, warp.DEPTH_CLAMP)[None], K[None])[0]  # (H, W, 3)
-    P = jnp.einsum("ij,hwj->hwi", T[:3, :3], X) + T[:3, 3]
-    p = jnp.einsum("ij,hwj->hwi", K, P)
-    z = p[..., 2:3]
-    in_front = z > camera._MIN_DEPTH
-    safe_z = jnp.where(in_front, z, 1.0)
-    coords = p[..., :2] / safe_z
-    sampled, s_u, s_v, inside = sampling.bilinear_sample_with_gradient(source[None], coords[None])
-    sampled, s_u, s_v, inside = sampled[0], s_u[0], s_v[0], inside[0]
+    X = camera.backproject(jnp.maximum(depth, warp.DEPTH_CLAMP)[None], K[None])  # (1, H, W, 3), as warp.source_points
+    P = se3.transform_points(T[None, None, None], X)
+    coords, in_front = camera.project(P, K[None])
+    sampled, s_u, s_v, inside = sampling.bilinear_sample_with_gradient(source[None], coords)
+    X, P, coords, in_front, sampled, s_u, s_v, inside = (
+        x[0] for x in (X, P, coords, in_front, sampled, s_u, s_v, inside))
+    safe_z = jnp.where(in_front, (P @ K[2])[..., None], 1.0)  # (K P)_z, as camera.project divides by
     valid = jnp.broadcast_to((inside & in_front).astype(target.dtype), target.shape)
     gain = jnp.exp(params[6])
     r = (gain * sampled + params[7] - target) * valid
