@@ -364,19 +364,33 @@ RULES: dict[str, Rule] = {
 assert tuple(RULES) == MODES, "jaxvo.modes.ONLINE_MODES must name the rules of RULES, in order"
 
 
-def refine_outputs(window: dict, out: dict, a: AdaptConfig, *, pairs: int | None = None) -> dict:
+def refine_outputs(window: dict, out: dict, a: AdaptConfig, *, which: jax.Array | None = None) -> dict:
     """`out` with its relative poses refined by direct photometric alignment (`adapt.refine_*`,
     `jaxvo.geometry.refine`): pair j's target is frame j + 1 with the depth of the forward the
-    poses came from, its source frame j, at the window's (the loss's) resolution. `pairs`
-    (static): only the newest that many pairs, the others left as they are (None: all)."""
+    poses came from, its source frame j, at the window's (the loss's) resolution.
+
+    `which` `(N - 1,)` bool (traced): the pairs to refine, the others left as they are; the
+    pairs then go through one `lax.scan` whose body refines its pair or passes it
+    (`lax.cond`), so the refinement is compiled once whichever pairs a window refines (a
+    `lax.cond` between two vmapped refinements, one per set of pairs, compiled it twice: about
+    10 s more of the shipped model's cold start, benchmarks/RESULTS.md). None: every pair, vmapped.
+    """
     images, K = window["images"][0], window["K"][0]
     depth = out["depth"][..., None]
     T = jax.lax.stop_gradient(out["T_prev_cur"])
-    k = T.shape[0] if pairs is None else pairs
     refine = functools.partial(refine_pose, levels=a.refine_levels, iters=a.refine_iters,
-                               translation=(bool(a.refine_lateral), True, True), jacobian=a.refine_jacobian)
-    new = jax.vmap(refine, in_axes=(0, 0, 0, 0, None))(images[-k:], images[-k - 1:-1], depth[-k:], T[-k:], K)
-    return {**out, "T_prev_cur": jnp.concatenate([T[:-k], new])}
+                               translation=(bool(a.refine_lateral), True, True), jacobian=a.refine_jacobian,
+                               K=K)
+    pairs = (images[1:], images[:-1], depth[1:], T)
+    if which is None:
+        return {**out, "T_prev_cur": jax.vmap(refine)(*pairs)}
+
+    def one(_, pair):
+        *inputs, on = pair
+        return None, jax.lax.cond(on, lambda: refine(*inputs), lambda: inputs[-1])
+
+    _, new = jax.lax.scan(one, None, (*pairs, which))
+    return {**out, "T_prev_cur": new}
 
 
 def _refining(step: Callable, a: AdaptConfig, pairs: int | None, stride: int, feedback: bool,
@@ -403,9 +417,9 @@ def _refining(step: Callable, a: AdaptConfig, pairs: int | None, stride: int, fe
         state, out = step(state, window)
         if pairs is None:
             out = refine_outputs(window, out, a)
-        else:
-            out = jax.lax.cond(first, lambda o: refine_outputs(window, o, a),
-                               lambda o: refine_outputs(window, o, a, pairs=pairs), out)
+        else:  # all on the first window, the newest `pairs` afterwards
+            p = out["T_prev_cur"].shape[0]
+            out = refine_outputs(window, out, a, which=first | (jnp.arange(p) >= p - pairs))
         if feedback:  # this window's refined poses: the newest `stride` now, the older ones earlier
             T = jax.lax.stop_gradient(out["T_prev_cur"])[None]
             T = jnp.where(first, T, jnp.concatenate([window["pose_prior"][:, :-stride], T[:, -stride:]], axis=1))

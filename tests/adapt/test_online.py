@@ -446,7 +446,7 @@ def test_refinement_changes_only_the_written_poses(adapt, world, tmp_path):
 
 def test_refinement_at_stride_one_refines_the_pairs_each_window_writes(adapt, tmp_path):
     """At stride 1 the first window writes all N - 1 pairs and refines them all; later windows
-    refine only their newest pair (`jax.lax.cond` on the window count). Every frame gets a finite
+    refine only their newest pair (one `lax.scan` over the pairs, each refined or passed). Every frame gets a finite
     pose, and the refined poses differ from the unrefined ones from the first pair on."""
     plain_cfg = config.override(CFG, ["adapt.stride=1"])
     cfg = config.override(plain_cfg, ["adapt.refine_levels=1", "adapt.refine_iters=2"])
@@ -457,6 +457,24 @@ def test_refinement_at_stride_one_refines_the_pairs_each_window_writes(adapt, tm
     rel_plain = np.linalg.inv(plain[:-1]) @ plain[1:]
     changed = np.abs(rel - rel_plain).max(axis=(1, 2)) > 1e-7
     assert changed[0] and changed[-1], changed
+
+
+def test_refine_outputs_refines_the_chosen_pairs_and_passes_the_others(world):
+    """`refine_outputs(which=...)`: one `lax.scan` over the pairs refines those chosen, as the
+    vmapped refinement of all pairs does, and passes the others through unchanged."""
+    from jaxvo.meta.online import refine_outputs
+
+    a = config.override(CFG, ["adapt.refine_levels=1", "adapt.refine_iters=3"]).adapt
+    w = _window(world.seq, 0)
+    p = N - 1
+    rng = np.random.default_rng(1)
+    out = {"T_prev_cur": jnp.asarray(np.tile(np.eye(4), (p, 1, 1)), jnp.float32).at[:, 2, 3].set(-0.1),
+           "depth": jnp.asarray(rng.uniform(4.0, 9.0, (N, CFG.model.height, CFG.model.width)), jnp.float32)}
+    every = np.asarray(refine_outputs(w, out, a)["T_prev_cur"])
+    newest = np.asarray(jax.jit(lambda w, o: refine_outputs(w, o, a, which=jnp.arange(p) == p - 1))(w, out)["T_prev_cur"])
+    assert np.abs(every - np.asarray(out["T_prev_cur"])).max(axis=(1, 2)).min() > 1e-6  # each pair moved
+    np.testing.assert_array_equal(newest[:-1], np.asarray(out["T_prev_cur"])[:-1])
+    np.testing.assert_allclose(newest[-1], every[-1], atol=1e-6)
 
 
 def test_refined_poses_feed_back_as_the_next_windows_prior(world, steps):

@@ -148,3 +148,19 @@ def test_op_profile_attributes_the_profiled_step_to_classes(micro, tmp_path, cap
     assert sum(r["share"] for r in classes) == pytest.approx(1.0, abs=1e-3)
     assert summary["thunk_ms"] > 0 and summary["unmatched_ms"] == 0 and summary["limiting_class"] in {r["class"] for r in classes}
     assert len(capsys.readouterr().out.splitlines()) == len(rows)
+
+
+def test_refine_compile_prints_one_row_per_spelling(tmp_path):
+    """benchmarks/refine_compile.py: one row per spelling, each from a fresh process, with the
+    compile split, the call times, the machine and the versions."""
+    path = tmp_path / "refine.py"
+    path.write_text(MICRO.replace("pose_kernels=(3,),", "pose_kernels=(3,),").replace(
+        "    return dataclasses.replace(t, name=\"micro\",",
+        "    t = dataclasses.replace(t, adapt=dataclasses.replace(t.adapt, refine_levels=1, refine_iters=2, stride=1))\n"
+        "    return dataclasses.replace(t, name=\"micro\","))
+    rows = _load("refine_compile").main(["--config", str(path), "--calls", "2", "--out", str(tmp_path / "r.jsonl")])
+    assert [r["spelling"] for r in rows] == ["scan", "cond"]
+    for r in rows:
+        assert r["bench"] == "refine_compile" and r["stride"] == 1 and r["levels"] == 1
+        assert r["xla_compile_s"] > 0 and r["first_ms"] > 0 and r["later_ms"] > 0 and r["jax"] and r["machine"]
+    assert len((tmp_path / "r.jsonl").read_text().splitlines()) == 2
