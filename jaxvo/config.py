@@ -216,6 +216,16 @@ class AdaptConfig:
     # jaxvo/geometry/refine.py; the refined poses agree with autodiff's to 1e-6) or "autodiff"
     # (`jax.jacfwd` through the warp and the sampler, as until the ninth session).
     refine_jacobian: str = "analytic"
+    # Left-right mirroring of what the refinement starts from (not in the paper; monodepth's
+    # post-processing): with `refine_depth_flip` the depth it holds fixed is the harmonic mean
+    # of the window's depth (the disparities' mean) and that of the window mirrored left-right
+    # (`jaxvo.meta.task.mirrored_forward`, at the step's new parameters and stream state,
+    # mirrored back), so that a left-right bias of the adapted depth, which the refinement
+    # turns into yaw, cancels; with `refine_mirror_pose` as well, its start pose is the mean of
+    # the network's and the mirrored window's pose vectors. One more network forward a step;
+    # the written depth stays the network's. False: off.
+    refine_depth_flip: bool = False
+    refine_mirror_pose: bool = False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -456,6 +466,10 @@ def validate(cfg: Config) -> Config:
          f"at most as many levels as halve {m.height}x{m.width} exactly (H and W divisible by 2^(levels - 1))")
     need(isinstance(a.refine_iters, int) and a.refine_iters >= 1, "adapt.refine_iters", a.refine_iters, "an integer >= 1")
     need(a.refine_distill >= 0, "adapt.refine_distill", a.refine_distill, "a weight >= 0")
+    need(a.refine_levels > 0 or not a.refine_depth_flip, "adapt.refine_depth_flip", a.refine_depth_flip,
+         "False with adapt.refine_levels=0: it mirrors the refinement's depth")
+    need(a.refine_depth_flip or not a.refine_mirror_pose, "adapt.refine_mirror_pose", a.refine_mirror_pose,
+         "False without adapt.refine_depth_flip: the mirrored pose comes from the same forward")
     need(a.refine_levels > 0 or not (a.refine_distill > 0 or a.refine_warp), "adapt.refine_distill / refine_warp",
          (a.refine_distill, a.refine_warp), "off (0 / False) with adapt.refine_levels=0: they feed back refined poses")
     return cfg

@@ -69,10 +69,10 @@ import optax
 
 from jaxvo import aot
 from jaxvo.config import AdaptConfig, Config, ModelConfig, adapt_stride, to_dict
-from jaxvo.geometry import pose_vec_to_matrix
+from jaxvo.geometry import matrix_to_pose_vec, pose_vec_to_matrix
 from jaxvo.geometry.refine import refine_pose
 from jaxvo.meta.objective import meta_value_and_grad, naive_value_and_grad
-from jaxvo.meta.task import StreamState, Task, initial_state, task_loss
+from jaxvo.meta.task import StreamState, Task, initial_state, mirrored_forward, task_loss
 from jaxvo.modes import ONLINE_MODES as MODES, OPTIMIZERS
 from jaxvo.runtime import step_compiler_options
 
@@ -394,7 +394,7 @@ def refine_outputs(window: dict, out: dict, a: AdaptConfig, *, which: jax.Array 
 
 
 def _refining(step: Callable, a: AdaptConfig, pairs: int | None, stride: int, feedback: bool,
-              current: bool = True) -> Callable:
+              current: bool = True, task: Task | None = None) -> Callable:
     """`step` whose written poses go through `refine_outputs`: every pair on the first window
     (which writes all N - 1), the newest `pairs` afterwards (the only ones written; None: all).
 
@@ -415,11 +415,19 @@ def _refining(step: Callable, a: AdaptConfig, pairs: int | None, stride: int, fe
                       "prior_known": jnp.concatenate([known[:, stride:], jnp.zeros((1, stride), known.dtype)], axis=1)
                       * float(current)}
         state, out = step(state, window)
+        written = out["depth"]
+        if a.refine_depth_flip:  # disparity averaged with the mirrored window's, mirrored back
+            depth, pose = mirrored_forward(state.params, state.stream, window, task)
+            out = {**out, "depth": 2.0 / (1.0 / written + 1.0 / depth[0, ..., 0])}
+            if a.refine_mirror_pose:  # the start pose too: the mean of the two pose vectors
+                vec = 0.5 * (matrix_to_pose_vec(out["T_prev_cur"]) + pose[0])
+                out = {**out, "T_prev_cur": pose_vec_to_matrix(vec)}
         if pairs is None:
             out = refine_outputs(window, out, a)
         else:  # all on the first window, the newest `pairs` afterwards
             p = out["T_prev_cur"].shape[0]
             out = refine_outputs(window, out, a, which=first | (jnp.arange(p) >= p - pairs))
+        out = {**out, "depth": written}
         if feedback:  # this window's refined poses: the newest `stride` now, the older ones earlier
             T = jax.lax.stop_gradient(out["T_prev_cur"])[None]
             T = jnp.where(first, T, jnp.concatenate([window["pose_prior"][:, :-stride], T[:, -stride:]], axis=1))
@@ -461,7 +469,7 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
     if cfg.adapt.refine_levels:
         s = adapt_stride(cfg)  # pairs written per window after the first
         body = _refining(body, cfg.adapt, s if s < cfg.model.window_len - 1 else None, s, feeds_back(cfg),
-                         current=cfg.adapt.refine_prior_on == "all")
+                         current=cfg.adapt.refine_prior_on == "all", task=task)
     # chex counts traces per (definition stack, source, name), fixed when it wraps: a unique name
     # then makes the count per step object, so several steps (modes, configs) may live in one
     # process. The wrapper is renamed afterwards to the mode alone; `aot.cached` then names each

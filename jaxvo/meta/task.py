@@ -171,6 +171,30 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
     return loss, aux
 
 
+MIRROR = jnp.array([1.0, -1.0, -1.0, -1.0, 1.0, 1.0])  # a pose vector under x -> -x: M T M, M = diag(-1, 1, 1)
+
+
+def mirrored_forward(params: Any, state: StreamState, window: dict, task: Task) -> tuple[jax.Array, jax.Array]:
+    """The network's depth and poses of the window mirrored left-right, mirrored back.
+
+    The forward runs on the window with its image columns reversed (the stream state's spatial
+    ConvLSTM carry reversed with them; the statistics are per layer and do not change), and its
+    outputs are mirrored back: what the network says of this window with the left-right roles
+    of the image swapped. A pose under the mirror `x -> -x` is `M T M` with `M = diag(-1, 1, 1)`:
+    for `(rx, ry, rz, tx, ty, tz)` vectors, the y and z rotations and the x translation change
+    sign (`MIRROR`), whatever the order of the Euler factors.
+
+    Returns:
+        depth `(B, N, H, W, 1)` at full resolution and pose vectors `(B, N - 1, 6)` of `T_prev_cur`.
+    """
+    flip = lambda x: x[:, :, :, ::-1] if x.ndim == 5 else x[:, :, ::-1]
+    carry = jax.tree.map(jnp.zeros_like if task.lstm_state == "window" else flip, state.carry)
+    out, _, _ = model.apply(task.graphdef, params, state.stats, window["images"][:, :, :, ::-1], carry,
+                            beta=task.beta, carry_index=task.carry_index, align=task.align,
+                            downsample=task.model.input_downsample)
+    return out["depth"][0][:, :, :, ::-1], out["pose"] * MIRROR
+
+
 def _both_neighbours(img, warped_prev, valid_prev, depth, disp, T_src_tgt, Ks) -> ScaleTerms:
     """`loss.min_reprojection`'s terms of one scale: every frame `t` of the window rebuilt from
     `t - 1` (the pair's forward warp, given) and from `t + 1` (warped with `T_{t+1 <- t}`, the

@@ -240,7 +240,9 @@ def run_settings(cfg: Config, online: str) -> dict:
             "refine_lateral": cfg.adapt.refine_lateral if cfg.adapt.refine_levels else None,
             "refine_distill": cfg.adapt.refine_distill if cfg.adapt.refine_levels else None,
             "refine_warp": cfg.adapt.refine_warp if cfg.adapt.refine_levels else None,
-            "refine_prior_on": cfg.adapt.refine_prior_on if cfg.adapt.refine_levels else None}
+            "refine_prior_on": cfg.adapt.refine_prior_on if cfg.adapt.refine_levels else None,
+            "refine_depth_flip": cfg.adapt.refine_depth_flip if cfg.adapt.refine_levels else None,
+            "refine_mirror_pose": cfg.adapt.refine_mirror_pose if cfg.adapt.refine_levels else None}
 
 
 def _matcher(cfg: Config):

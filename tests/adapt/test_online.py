@@ -459,6 +459,20 @@ def test_refinement_at_stride_one_refines_the_pairs_each_window_writes(adapt, tm
     assert changed[0] and changed[-1], changed
 
 
+def test_mirrored_refinement_changes_only_the_written_poses(adapt, tmp_path):
+    """`adapt.refine_depth_flip` / `adapt.refine_mirror_pose`: the refinement starts from the
+    mirrored window's depth and pose blended in; the losses are the refined run's without it,
+    the poses differ and are finite."""
+    plain_cfg = config.override(CFG, ["adapt.stride=1", "adapt.refine_levels=1", "adapt.refine_iters=2"])
+    cfg = config.override(plain_cfg, ["adapt.refine_depth_flip=True", "adapt.refine_mirror_pose=True"])
+    plain_m, plain, _ = adapt("none", cfg=plain_cfg)
+    m, est, _ = adapt("none", cfg=cfg, out=tmp_path)
+    assert m["refine_depth_flip"] and m["refine_mirror_pose"] and not plain_m["refine_depth_flip"]
+    np.testing.assert_allclose(m["loss_mean"], plain_m["loss_mean"], rtol=1e-6)
+    assert est.shape == plain.shape and np.all(np.isfinite(est))
+    assert np.abs(est - plain).max() > 1e-6
+
+
 def test_refine_outputs_refines_the_chosen_pairs_and_passes_the_others(world):
     """`refine_outputs(which=...)`: one `lax.scan` over the pairs refines those chosen, as the
     vmapped refinement of all pairs does, and passes the others through unchanged."""
