@@ -226,6 +226,11 @@ class AdaptConfig:
     # the written depth stays the network's. False: off.
     refine_depth_flip: bool = False
     refine_mirror_pose: bool = False
+    # Pixel weights of the refinement's residuals by the depth it holds (not in the paper):
+    # `(1 + c) d / (d + c median(d))` with c = `refine_far_weight`, so that the pixels nearer
+    # than the image's median depth, whose flow the depth's errors move most, count less; 0: off
+    # (every pixel 1).
+    refine_far_weight: float = 0.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -468,6 +473,7 @@ def validate(cfg: Config) -> Config:
     need(a.refine_distill >= 0, "adapt.refine_distill", a.refine_distill, "a weight >= 0")
     need(a.refine_levels > 0 or not a.refine_depth_flip, "adapt.refine_depth_flip", a.refine_depth_flip,
          "False with adapt.refine_levels=0: it mirrors the refinement's depth")
+    need(a.refine_far_weight >= 0, "adapt.refine_far_weight", a.refine_far_weight, "a weight >= 0 (0: off)")
     need(a.refine_depth_flip or not a.refine_mirror_pose, "adapt.refine_mirror_pose", a.refine_mirror_pose,
          "False without adapt.refine_depth_flip: the mirrored pose comes from the same forward")
     need(a.refine_levels > 0 or not (a.refine_distill > 0 or a.refine_warp), "adapt.refine_distill / refine_warp",

@@ -106,7 +106,8 @@ def solve_spd(A: jax.Array, b: jax.Array) -> jax.Array:
 
 def refine_level(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_tgt: ArrayLike, K: ArrayLike, *,
                  iters: int = 8, huber: float = 0.02, damping: float = 1e-3, affine: bool = True,
-                 translation: bool | tuple = True, jacobian: str = "analytic") -> jax.Array:
+                 translation: bool | tuple = True, jacobian: str = "analytic",
+                 weight: ArrayLike | None = None) -> jax.Array:
     """Refines `T_src_tgt` by Gauss-Newton on the warp's photometric residuals.
 
     Args:
@@ -123,6 +124,8 @@ def refine_level(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_t
         translation: also refine the translation (False: the rotation only, the network's translation kept).
         jacobian: "analytic" (`linearize`: the derivative by the chain rule in closed form, 2-3x
             faster) or "autodiff" (`jax.jacfwd` of the residuals, its oracle in the tests).
+        weight: `(H, W, 1)` a weight >= 0 of each target pixel's residuals, in the robust cost
+            and the normal equations (None: all 1; a pixel of weight 0 takes no part).
 
     Returns:
         `(4, 4)` the refined `T_src_tgt`; the initial one where an iteration gives a non-finite
@@ -148,9 +151,11 @@ def refine_level(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_t
         r, valid = fn(p)
         return r, (r, valid)
 
+    pixel_w = 1.0 if weight is None else jnp.broadcast_to(jnp.asarray(weight, target.dtype), target.shape).reshape(-1)
+
     def cost(r):
         a = jnp.abs(r)
-        return jnp.sum(jnp.where(a < huber, 0.5 * a**2, huber * (a - 0.5 * huber)))
+        return jnp.sum(pixel_w * jnp.where(a < huber, 0.5 * a**2, huber * (a - 0.5 * huber)))
 
     def step(carry, _):
         p, best, lam = carry
@@ -159,7 +164,7 @@ def refine_level(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_t
         else:
             J, (r, valid) = jax.jacfwd(with_aux, has_aux=True)(p)  # (M, 8) and the residuals, one pass
         J = J * free
-        w = jnp.where(jnp.abs(r) < huber, 1.0, huber / jnp.maximum(jnp.abs(r), 1e-12)) * valid
+        w = jnp.where(jnp.abs(r) < huber, 1.0, huber / jnp.maximum(jnp.abs(r), 1e-12)) * valid * pixel_w
         H = (J * w[:, None]).T @ J
         g = (J * w[:, None]).T @ r
         H = H + lam * jnp.diag(jnp.diag(H)) + 1e-9 * jnp.eye(N_PARAMS, dtype=H.dtype)
@@ -176,21 +181,23 @@ def refine_level(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_t
 
 
 def refine_pose(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_tgt: ArrayLike, K: ArrayLike, *,
-                levels: int = 1, **kw) -> jax.Array:
+                levels: int = 1, weight: ArrayLike | None = None, **kw) -> jax.Array:
     """`refine_level` coarse to fine over `levels` pyramid levels (static; 1: the images' own size).
 
-    Each coarser level halves the images (2x2 means), the depth (2x2 means of inverse depth) and
-    the intrinsics (`scale_intrinsics`), so that a motion of several pixels at full size is
+    Each coarser level halves the images (2x2 means), the depth (2x2 means of inverse depth),
+    the pixel weights `(H, W, 1)` (2x2 means; None: all 1) and the intrinsics
+    (`scale_intrinsics`), so that a motion of several pixels at full size is
     within the bilinear gradient's reach at the coarsest; its pose starts the next finer level.
     `H` and `W` must be divisible by `2 ** (levels - 1)`. Keywords as `refine_level`.
     """
     target, source, depth = jnp.asarray(target), jnp.asarray(source), jnp.asarray(depth)
     K = jnp.asarray(K, target.dtype)
-    pyramid = [(target, source, 1.0 / jnp.maximum(depth, 1e-3), K)]
+    w = jnp.ones_like(depth) if weight is None else jnp.asarray(weight, target.dtype)
+    pyramid = [(target, source, 1.0 / jnp.maximum(depth, 1e-3), w, K)]
     for _ in range(levels - 1):
-        t, s_, inv, k = pyramid[-1]
-        pyramid.append((*(sampling.area_downsample(x, 2) for x in (t, s_, inv)), scale_intrinsics(k, 0.5, 0.5)))
+        *images, k = pyramid[-1]
+        pyramid.append((*(sampling.area_downsample(x, 2) for x in images), scale_intrinsics(k, 0.5, 0.5)))
     T = jnp.asarray(T_src_tgt, target.dtype)
-    for t, s_, inv, k in reversed(pyramid):
-        T = refine_level(t, s_, 1.0 / inv, T, k, **kw)
+    for t, s_, inv, w, k in reversed(pyramid):
+        T = refine_level(t, s_, 1.0 / inv, T, k, weight=None if weight is None else w, **kw)
     return T

@@ -364,6 +364,14 @@ RULES: dict[str, Rule] = {
 assert tuple(RULES) == MODES, "jaxvo.modes.ONLINE_MODES must name the rules of RULES, in order"
 
 
+def far_weight(depth: jax.Array, c: float) -> jax.Array:
+    """`adapt.refine_far_weight`'s pixel weights `(1 + c) d / (d + c median(d))` of depths
+    `(..., H, W, 1)`, the median over each image: 1 at the median depth, toward 0 near the
+    camera and `1 + c` far from it (c -> 0: all 1; large c: proportional to depth)."""
+    median = jnp.median(depth.reshape(*depth.shape[:-3], -1), axis=-1)[..., None, None, None]
+    return (1.0 + c) * depth / (depth + c * median)
+
+
 def refine_outputs(window: dict, out: dict, a: AdaptConfig, *, which: jax.Array | None = None) -> dict:
     """`out` with its relative poses refined by direct photometric alignment (`adapt.refine_*`,
     `jaxvo.geometry.refine`): pair j's target is frame j + 1 with the depth of the forward the
@@ -382,12 +390,16 @@ def refine_outputs(window: dict, out: dict, a: AdaptConfig, *, which: jax.Array 
                                translation=(bool(a.refine_lateral), True, True), jacobian=a.refine_jacobian,
                                K=K)
     pairs = (images[1:], images[:-1], depth[1:], T)
+    if a.refine_far_weight > 0:
+        pairs = (*pairs, far_weight(depth[1:], a.refine_far_weight))
+        unweighted = refine
+        refine = lambda target, source, d, T0, w: unweighted(target, source, d, T0, weight=w)  # noqa: E731
     if which is None:
         return {**out, "T_prev_cur": jax.vmap(refine)(*pairs)}
 
     def one(_, pair):
         *inputs, on = pair
-        return None, jax.lax.cond(on, lambda: refine(*inputs), lambda: inputs[-1])
+        return None, jax.lax.cond(on, lambda: refine(*inputs), lambda: inputs[3])
 
     _, new = jax.lax.scan(one, None, (*pairs, which))
     return {**out, "T_prev_cur": new}

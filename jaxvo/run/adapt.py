@@ -242,7 +242,8 @@ def run_settings(cfg: Config, online: str) -> dict:
             "refine_warp": cfg.adapt.refine_warp if cfg.adapt.refine_levels else None,
             "refine_prior_on": cfg.adapt.refine_prior_on if cfg.adapt.refine_levels else None,
             "refine_depth_flip": cfg.adapt.refine_depth_flip if cfg.adapt.refine_levels else None,
-            "refine_mirror_pose": cfg.adapt.refine_mirror_pose if cfg.adapt.refine_levels else None}
+            "refine_mirror_pose": cfg.adapt.refine_mirror_pose if cfg.adapt.refine_levels else None,
+            "refine_far_weight": cfg.adapt.refine_far_weight if cfg.adapt.refine_levels else None}
 
 
 def _matcher(cfg: Config):

@@ -187,3 +187,29 @@ def test_analytic_jacobian_is_jacfwds(fixture, request):
     np.testing.assert_allclose(a, b, atol=1e-5)
     with pytest.raises(ValueError, match="jacobian='hessian'"):
         refine_pose(target, source, depth, start, K, jacobian="hessian")
+
+
+def test_pixel_weights_of_one_change_nothing_and_of_zero_remove_the_pixels(analytic):
+    """`weight`: all ones is the unweighted refinement; with the right half of the target
+    weighted 0, what the right half shows takes no part (a corrupted right half gives the same
+    pose), while unweighted it moves the pose."""
+    target, source, depth, T, K = analytic
+    start = _perturbed(T, rot_deg=(0.3, -0.5, 0.2), dt=(0.0, 0.03, -0.05))
+    refine = jax.jit(lambda t, w: refine_pose(t, source, depth, start, K, levels=2, weight=w))
+    plain = np.asarray(jax.jit(lambda t: refine_pose(t, source, depth, start, K, levels=2))(target))
+    np.testing.assert_allclose(np.asarray(refine(target, np.ones_like(depth))), plain, atol=3e-5)  # float order
+    w = np.ones_like(depth)
+    w[:, SIZE[1] // 2:] = 0.0
+    corrupted = target.copy()
+    corrupted[:, SIZE[1] // 2:] = np.random.default_rng(0).uniform(size=corrupted[:, SIZE[1] // 2:].shape)
+    np.testing.assert_allclose(np.asarray(refine(corrupted, w)), np.asarray(refine(target, w)), atol=1e-6)
+    assert np.abs(np.asarray(refine(corrupted, np.ones_like(depth))) - plain).max() > 1e-4
+
+
+def test_far_weight_by_hand():
+    from jaxvo.meta.online import far_weight
+
+    d = jnp.asarray([1.0, 2.0, 4.0, 8.0, 16.0]).reshape(1, 1, 5, 1)  # median 4
+    np.testing.assert_allclose(far_weight(d, 1.0)[0, 0, :, 0], [2 * 1 / 5, 2 * 2 / 6, 1.0, 2 * 8 / 12, 2 * 16 / 20],
+                               rtol=1e-6)
+    np.testing.assert_allclose(far_weight(d, 1e-6), 1.0, rtol=1e-5)
