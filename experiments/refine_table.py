@@ -10,7 +10,12 @@ with refinement over three pyramid levels from `online_rate_seq<id>_refine3.json
 `configs/mini_batch8_wide_jitter_fullres_ft_refine3_online.py` (the shipped model since the
 eighth session); and the meta online row whose refined poses are fed back into the inner step's
 D_i (`adapt.refine_warp`, `adapt.refine_prior_on=d_i`, ninth session) from
-`online_rate_seq<id>_warp_di.json` of `configs/mini_batch8_wide_jitter_fullres_ft_refine3_warp_online.py`.
+`online_rate_seq<id>_warp_di.json` of `configs/mini_batch8_wide_jitter_fullres_ft_refine3_warp_online.py`;
+and the meta online rows whose refinement holds the mirrored depth (`adapt.refine_depth_flip`,
+and with `adapt.refine_mirror_pose`) or weighs its pixels by depth (`adapt.refine_far_weight=1`),
+tenth session, from `refine_variants/<tag>_town_<preset>_<id>_metrics.json`
+(`jaxvo adapt` runs of the shipped model; their written depths are the shipped run's, whose abs
+rel they show).
 Prints one markdown table and the counts against the targets for each refined meta online row.
 
     python experiments/refine_table.py
@@ -26,7 +31,11 @@ BASE = HERE / "results" / "mini_batch8_wide_jitter_fullres_ft_online"
 REF = HERE / "results" / "mini_batch8_wide_jitter_fullres_ft_refine_online"
 REF3 = HERE / "results" / "mini_batch8_wide_jitter_fullres_ft_refine3_online"
 WARP = HERE / "results" / "mini_batch8_wide_jitter_fullres_ft_refine3_warp_online"
+VARIANTS = HERE / "results" / "refine_variants"
 FED = "meta online + refinement, 3 levels, fed back to D_i"
+VARIANTS_ROWS = {"depth_flip": "meta online + refinement, 3 levels, mirrored depth",
+                 "mirror_pose": "meta online + refinement, 3 levels, mirrored depth and pose",
+                 "far_weight": "meta online + refinement, 3 levels, near pixels weighted down"}
 SEQS, PRESETS = ("09", "10", "12", "13"), ("fog", "dusk", "photo")
 
 
@@ -64,6 +73,11 @@ def main() -> None:
             rows.setdefault("naive online + refinement, 3 levels", {})[name] = _cell(naive_ref3, name)
             rows.setdefault("meta online + refinement, 3 levels", {})[name] = _cell(meta_ref3, name)
             rows.setdefault(FED, {})[name] = _cell(fed, name)
+            for tag, label in VARIANTS_ROWS.items():
+                m = VARIANTS / f"{tag}_town_{p}_{seq}_metrics.json"
+                if m.exists():
+                    d, shipped = json.loads(m.read_text()), _cell(meta_ref3, name)
+                    rows.setdefault(label, {})[name] = (d["t_err"], d["r_err"], shipped[2] if shipped else float("nan"))
             m = REF / f"frozen_refine_town_{p}_{seq}_metrics.json"
             if m.exists():
                 d = json.loads(m.read_text())
@@ -73,7 +87,8 @@ def main() -> None:
                                                               "meta online", "meta online + refinement",
                                                               "frozen + refinement, 3 levels",
                                                               "naive online + refinement, 3 levels",
-                                                              "meta online + refinement, 3 levels", FED]
+                                                              "meta online + refinement, 3 levels", FED,
+                                                              *VARIANTS_ROWS.values()]
     print("| seq | row | fog | dusk | photo |\n|---|---|---|---|---|")
     for seq in SEQS:
         for label in order:
@@ -82,14 +97,16 @@ def main() -> None:
                    for c in cells]
             print(f"| {seq} | {label} | " + " | ".join(fmt) + " |")
     names = [f"town_{p}/{s}" for s in SEQS for p in PRESETS]
-    for suffix, frozen in (("", ""), (", 3 levels", ", 3 levels"), (", 3 levels, fed back to D_i", ", 3 levels")):
+    for suffix, frozen in (("", ""), (", 3 levels", ", 3 levels"), (", 3 levels, fed back to D_i", ", 3 levels"),
+                           *((label.removeprefix("meta online + refinement"), ", 3 levels") for label in VARIANTS_ROWS.values())):
         _counts(rows, names, suffix, frozen)
 
 
 def _counts(rows: dict, names: list[str], suffix: str, frozen: str) -> None:
     """The targets' counts of the meta online row refined as `suffix` says, against the frozen
     row refined as `frozen` says."""
-    mr, m, fr = rows[f"meta online + refinement{suffix}"], rows["meta online"], rows.get(f"frozen + refinement{frozen}", {})
+    mr = rows.get(f"meta online + refinement{suffix}", {})
+    m, fr = rows["meta online"], rows.get(f"frozen + refinement{frozen}", {})
     done = [n for n in names if mr.get(n)]
     if not done:
         return
