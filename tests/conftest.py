@@ -20,6 +20,8 @@ import os
 import shutil
 import tempfile
 
+import pytest
+
 if os.environ.get("JAXVO_TEST_XLA_OPT", "0") != "default":
     os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "")
                                + " --xla_backend_optimization_level=0 --xla_cpu_use_fusion_emitters=false").strip()
@@ -43,3 +45,26 @@ if _CACHE.lower() != "off":
 def pytest_unconfigure(config):
     if _OWN_CACHE is not None and not hasattr(config, "workerinput"):  # the controller, at the end
         shutil.rmtree(_OWN_CACHE, ignore_errors=True)
+
+
+@pytest.fixture(scope="module")
+def micro_net():
+    """The micro config's randomly initialised network on one random window:
+    `(cfg, graphdef, params, initial stream state, {'images' (1, N, H, W, 3), 'K' (1, 3, 3)})`."""
+    import dataclasses
+
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+
+    from jaxvo import config
+    from jaxvo.meta.task import initial_state
+    from jaxvo.nets import model
+
+    cfg = dataclasses.replace(config.micro(), name="micro")
+    graphdef, params, stats = model.init(jax.random.PRNGKey(0), cfg.model)
+    m = cfg.model
+    rng = np.random.default_rng(0)
+    images = jnp.asarray(rng.uniform(size=(1, m.window_len, m.height, m.width, 3)), jnp.float32)
+    K = jnp.asarray([[[m.width * 0.8, 0, m.width / 2], [0, m.width * 0.8, m.height / 2], [0, 0, 1]]], jnp.float32)
+    return cfg, graphdef, params, initial_state(stats, cfg, 1), {"images": images, "K": K}

@@ -13,21 +13,13 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxvo import config
 from jaxvo.geometry import pose_vec_to_matrix
-from jaxvo.meta.task import MIRROR, StreamState, Task, initial_state, mirrored_forward, task_loss
-from jaxvo.nets import model
+from jaxvo.meta.task import MIRROR, StreamState, Task, mirrored_forward, task_loss
 
 
 @pytest.fixture(scope="module")
-def net():
-    cfg = dataclasses.replace(config.micro(), name="micro")
-    graphdef, params, stats = model.init(jax.random.PRNGKey(0), cfg.model)
-    m = cfg.model
-    rng = np.random.default_rng(0)
-    images = jnp.asarray(rng.uniform(size=(1, m.window_len, m.height, m.width, 3)), jnp.float32)
-    K = jnp.asarray([[[m.width * 0.8, 0, m.width / 2], [0, m.width * 0.8, m.height / 2], [0, 0, 1]]], jnp.float32)
-    return cfg, graphdef, params, initial_state(stats, cfg, 1), {"images": images, "K": K}
+def net(micro_net):
+    return micro_net
 
 
 def _mirror(window):
