@@ -375,7 +375,8 @@ def far_weight(depth: jax.Array, c: float) -> jax.Array:
 def refine_outputs(window: dict, out: dict, a: AdaptConfig, *, which: jax.Array | None = None) -> dict:
     """`out` with its relative poses refined by direct photometric alignment (`adapt.refine_*`,
     `jaxvo.geometry.refine`): pair j's target is frame j + 1 with the depth of the forward the
-    poses came from, its source frame j, at the window's (the loss's) resolution.
+    poses came from, its source frame j, at the window's (the loss's) resolution; with
+    `adapt.refine_far_weight` its residuals weighted by `far_weight` of that depth.
 
     `which` `(N - 1,)` bool (traced): the pairs to refine, the others left as they are; the
     pairs then go through one `lax.scan` whose body refines its pair or passes it
@@ -409,6 +410,9 @@ def _refining(step: Callable, a: AdaptConfig, pairs: int | None, stride: int, fe
               current: bool = True, task: Task | None = None) -> Callable:
     """`step` whose written poses go through `refine_outputs`: every pair on the first window
     (which writes all N - 1), the newest `pairs` afterwards (the only ones written; None: all).
+    With `adapt.refine_depth_flip` (and `refine_mirror_pose`) the refinement holds the mean of
+    the step's depth and the mirrored window's (`mirrored_forward` at the new parameters and
+    stream state of `task`), and starts from the mean pose; the written depth is the step's.
 
     With `feedback` the refined poses also go back into the adaptation: `state.prev` keeps the
     latest window's refined poses (`pose_prior` `(1, N - 1, 4, 4)`, `prior_known`), and the
