@@ -12,7 +12,7 @@ eighth session); and the meta online row whose refined poses are fed back into t
 D_i (`adapt.refine_warp`, `adapt.refine_prior_on=d_i`, ninth session) from
 `online_rate_seq<id>_warp_di.json` of `configs/mini_batch8_wide_jitter_fullres_ft_refine3_warp_online.py`;
 and the meta online rows whose refinement holds the mirrored depth (`adapt.refine_depth_flip`,
-and with `adapt.refine_mirror_pose`) or weighs its pixels by depth (`adapt.refine_far_weight=1`),
+and with `adapt.refine_mirror_pose`) or weighs its pixels by depth (`adapt.refine_far_weight=1`, `=3`),
 tenth session, from `refine_variants/<tag>_town_<preset>_<id>_metrics.json`
 (`jaxvo adapt` runs of the shipped model; their written depths are the shipped run's, whose abs
 rel they show).
@@ -35,7 +35,8 @@ VARIANTS = HERE / "results" / "refine_variants"
 FED = "meta online + refinement, 3 levels, fed back to D_i"
 VARIANTS_ROWS = {"depth_flip": "meta online + refinement, 3 levels, mirrored depth",
                  "mirror_pose": "meta online + refinement, 3 levels, mirrored depth and pose",
-                 "far_weight": "meta online + refinement, 3 levels, near pixels weighted down"}
+                 "far_weight": "meta online + refinement, 3 levels, near pixels weighted down",
+                 "far_weight3": "meta online + refinement, 3 levels, near pixels weighted down (c = 3)"}
 SEQS, PRESETS = ("09", "10", "12", "13"), ("fog", "dusk", "photo")
 
 
