@@ -192,12 +192,13 @@ def refine_pose(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_tg
     """
     target, source, depth = jnp.asarray(target), jnp.asarray(source), jnp.asarray(depth)
     K = jnp.asarray(K, target.dtype)
-    w = jnp.ones_like(depth) if weight is None else jnp.asarray(weight, target.dtype)
+    w = None if weight is None else jnp.asarray(weight, target.dtype)
     pyramid = [(target, source, 1.0 / jnp.maximum(depth, 1e-3), w, K)]
     for _ in range(levels - 1):
-        *images, k = pyramid[-1]
-        pyramid.append((*(sampling.area_downsample(x, 2) for x in images), scale_intrinsics(k, 0.5, 0.5)))
+        t, s_, inv, w, k = pyramid[-1]
+        pyramid.append((*(sampling.area_downsample(x, 2) for x in (t, s_, inv)),
+                        None if w is None else sampling.area_downsample(w, 2), scale_intrinsics(k, 0.5, 0.5)))
     T = jnp.asarray(T_src_tgt, target.dtype)
     for t, s_, inv, w, k in reversed(pyramid):
-        T = refine_level(t, s_, 1.0 / inv, T, k, weight=None if weight is None else w, **kw)
+        T = refine_level(t, s_, 1.0 / inv, T, k, weight=w, **kw)
     return T

@@ -171,7 +171,9 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
     return loss, aux
 
 
-MIRROR = jnp.array([1.0, -1.0, -1.0, -1.0, 1.0, 1.0])  # a pose vector under x -> -x: M T M, M = diag(-1, 1, 1)
+# A pose vector under x -> -x: M T M, M = diag(-1, 1, 1). A tuple, so that importing this module
+# does not start a JAX backend.
+MIRROR = (1.0, -1.0, -1.0, -1.0, 1.0, 1.0)
 
 
 def mirrored_forward(params: Any, state: StreamState, window: dict, task: Task) -> tuple[jax.Array, jax.Array]:
@@ -187,12 +189,12 @@ def mirrored_forward(params: Any, state: StreamState, window: dict, task: Task) 
     Returns:
         depth `(B, N, H, W, 1)` at full resolution and pose vectors `(B, N - 1, 6)` of `T_prev_cur`.
     """
-    flip = lambda x: x[:, :, :, ::-1] if x.ndim == 5 else x[:, :, ::-1]
+    flip = lambda x: x[:, :, ::-1]  # noqa: E731  (a carry leaf, (B, h, w, C))
     carry = jax.tree.map(jnp.zeros_like if task.lstm_state == "window" else flip, state.carry)
     out, _, _ = model.apply(task.graphdef, params, state.stats, window["images"][:, :, :, ::-1], carry,
                             beta=task.beta, carry_index=task.carry_index, align=task.align,
                             downsample=task.model.input_downsample)
-    return out["depth"][0][:, :, :, ::-1], out["pose"] * MIRROR
+    return out["depth"][0][:, :, :, ::-1], out["pose"] * jnp.asarray(MIRROR, out["pose"].dtype)
 
 
 def _both_neighbours(img, warped_prev, valid_prev, depth, disp, T_src_tgt, Ks) -> ScaleTerms:

@@ -43,7 +43,7 @@ def test_mirrored_forward_of_the_mirrored_window_is_the_plain_depth_mirrored(net
     got, pose = mirrored_forward(params, mirrored_state, _mirror(window), task)
     assert got.shape == plain.shape and pose.shape == aux["pose"].shape
     np.testing.assert_allclose(np.asarray(got), plain[:, :, :, ::-1], rtol=1e-5, atol=1e-6)
-    np.testing.assert_allclose(np.asarray(pose), np.asarray(aux["pose"] * MIRROR), rtol=1e-4, atol=1e-7)
+    np.testing.assert_allclose(np.asarray(pose), np.asarray(aux["pose"] * jnp.asarray(MIRROR)), rtol=1e-4, atol=1e-7)
     # the network is not left-right symmetric: the mirrored outputs of the window itself differ
     other, other_pose = map(np.asarray, mirrored_forward(params, state, window, task))
     assert np.abs(other - plain).max() > 1e-4 * np.abs(plain).max()
@@ -54,4 +54,4 @@ def test_mirror_of_a_pose_vector_is_m_t_m():
     """`MIRROR` on `(rx, ry, rz, tx, ty, tz)` is the conjugation by `M = diag(-1, 1, 1)`."""
     vec = jnp.array([0.03, -0.05, 0.02, 0.4, -0.1, 1.2])
     M = jnp.diag(jnp.array([-1.0, 1.0, 1.0, 1.0]))
-    np.testing.assert_allclose(pose_vec_to_matrix(vec * MIRROR), M @ pose_vec_to_matrix(vec) @ M, atol=1e-6)
+    np.testing.assert_allclose(pose_vec_to_matrix(vec * jnp.asarray(MIRROR)), M @ pose_vec_to_matrix(vec) @ M, atol=1e-6)
