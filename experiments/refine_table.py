@@ -7,15 +7,16 @@ one-level refinement from `online_rate_seq<id>_refine.json` of
 `frozen_refine_<preset>_<id>_metrics.json` beside them (`jaxvo adapt --online none --set
 adapt.refine_levels=1`); and the frozen, naive (where `--naive` was run) and meta online rows
 with refinement over three pyramid levels from `online_rate_seq<id>_refine3.json` of
-`configs/mini_batch8_wide_jitter_fullres_ft_refine3_online.py` (the shipped model since the
-eighth session); and the meta online row whose refined poses are fed back into the inner step's
+`configs/mini_batch8_wide_jitter_fullres_ft_refine3_online.py` (the shipped model from the
+eighth session to the tenth); and the meta online row whose refined poses are fed back into the inner step's
 D_i (`adapt.refine_warp`, `adapt.refine_prior_on=d_i`, ninth session) from
 `online_rate_seq<id>_warp_di.json` of `configs/mini_batch8_wide_jitter_fullres_ft_refine3_warp_online.py`;
 and the meta online rows whose refinement holds the mirrored depth (`adapt.refine_depth_flip`,
-and with `adapt.refine_mirror_pose`) or weighs its pixels by depth (`adapt.refine_far_weight=1`, `=3`),
+and with `adapt.refine_mirror_pose`) or weighs its pixels by depth (`adapt.refine_far_weight=1`, `=3`: shipped since the eleventh),
 tenth session, from `refine_variants/<tag>_town_<preset>_<id>_metrics.json`
 (`jaxvo adapt` runs of the shipped model; their written depths are the shipped run's, whose abs
-rel they show).
+rel they show), and the frozen rows of c = 3 from `frozen_far_weight3_town_<preset>_<id>_metrics.json`
+(`jaxvo adapt --online none` of the shipped file).
 Prints one markdown table and the counts against the targets for each refined meta online row.
 
     python experiments/refine_table.py
@@ -37,6 +38,8 @@ VARIANTS_ROWS = {"depth_flip": "meta online + refinement, 3 levels, mirrored dep
                  "mirror_pose": "meta online + refinement, 3 levels, mirrored depth and pose",
                  "far_weight": "meta online + refinement, 3 levels, near pixels weighted down",
                  "far_weight3": "meta online + refinement, 3 levels, near pixels weighted down (c = 3)"}
+# frozen rows of a variant (`frozen_<tag>`), the reference of that variant's 0.7x-frozen count
+FROZEN_VARIANTS = {"far_weight3": "frozen + refinement, 3 levels, near pixels weighted down (c = 3)"}
 SEQS, PRESETS = ("09", "10", "12", "13"), ("fog", "dusk", "photo")
 
 
@@ -79,6 +82,12 @@ def main() -> None:
                 if m.exists():
                     d, shipped = json.loads(m.read_text()), _cell(meta_ref3, name)
                     rows.setdefault(label, {})[name] = (d["t_err"], d["r_err"], shipped[2] if shipped else float("nan"))
+            for tag, label in FROZEN_VARIANTS.items():
+                m = VARIANTS / f"frozen_{tag}_town_{p}_{seq}_metrics.json"
+                frozen = rows.get("frozen", {}).get(name)  # refinement leaves the depth as it is
+                if m.exists():
+                    d = json.loads(m.read_text())
+                    rows.setdefault(label, {})[name] = (d["t_err"], d["r_err"], frozen[2] if frozen else float("nan"))
             m = REF / f"frozen_refine_town_{p}_{seq}_metrics.json"
             if m.exists():
                 d = json.loads(m.read_text())
@@ -89,7 +98,7 @@ def main() -> None:
                                                               "frozen + refinement, 3 levels",
                                                               "naive online + refinement, 3 levels",
                                                               "meta online + refinement, 3 levels", FED,
-                                                              *VARIANTS_ROWS.values()]
+                                                              *FROZEN_VARIANTS.values(), *VARIANTS_ROWS.values()]
     print("| seq | row | fog | dusk | photo |\n|---|---|---|---|---|")
     for seq in SEQS:
         for label in order:
@@ -99,7 +108,9 @@ def main() -> None:
             print(f"| {seq} | {label} | " + " | ".join(fmt) + " |")
     names = [f"town_{p}/{s}" for s in SEQS for p in PRESETS]
     for suffix, frozen in (("", ""), (", 3 levels", ", 3 levels"), (", 3 levels, fed back to D_i", ", 3 levels"),
-                           *((label.removeprefix("meta online + refinement"), ", 3 levels") for label in VARIANTS_ROWS.values())):
+                           *((label.removeprefix("meta online + refinement"),
+                              FROZEN_VARIANTS[tag].removeprefix("frozen + refinement") if tag in FROZEN_VARIANTS else ", 3 levels")
+                             for tag, label in VARIANTS_ROWS.items())):
         _counts(rows, names, suffix, frozen)
 
 
