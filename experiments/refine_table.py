@@ -15,16 +15,20 @@ and the meta online rows whose refinement holds the mirrored depth (`adapt.refin
 and with `adapt.refine_mirror_pose`) or weighs its pixels by depth (`adapt.refine_far_weight=1`, `=3`: shipped since the eleventh),
 tenth session, from `refine_variants/<tag>_town_<preset>_<id>_metrics.json`
 (`jaxvo adapt` runs of the shipped model; their written depths are the shipped run's, whose abs
-rel they show), and the frozen rows of c = 3 from `frozen_far_weight3_town_<preset>_<id>_metrics.json`
-(`jaxvo adapt --online none` of the shipped file).
+rel they show), and the frozen and naive online rows of c = 3 from
+`frozen|naive_far_weight3_town_<preset>_<id>_metrics.json` (`jaxvo adapt --online none|naive` of the
+shipped file).
 Prints one markdown table and the counts against the targets for each refined meta online row.
+With `--shipped`: issue 12's table for the shipped model alone (c = 3), one per sequence, with its
+segment lengths, the classical rows and the depth's abs rel, and the indoor sequence.
 
-    python experiments/refine_table.py
+    python experiments/refine_table.py [--shipped]
 """
 
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -38,8 +42,10 @@ VARIANTS_ROWS = {"depth_flip": "meta online + refinement, 3 levels, mirrored dep
                  "mirror_pose": "meta online + refinement, 3 levels, mirrored depth and pose",
                  "far_weight": "meta online + refinement, 3 levels, near pixels weighted down",
                  "far_weight3": "meta online + refinement, 3 levels, near pixels weighted down (c = 3)"}
-# frozen rows of a variant (`frozen_<tag>`), the reference of that variant's 0.7x-frozen count
+# frozen and naive online rows of a variant (`frozen_<tag>`, `naive_<tag>`); the frozen one is the
+# reference of that variant's 0.7x-frozen count. Their depth is the unrefined mode's.
 FROZEN_VARIANTS = {"far_weight3": "frozen + refinement, 3 levels, near pixels weighted down (c = 3)"}
+NAIVE_VARIANTS = {"far_weight3": "naive online + refinement, 3 levels, near pixels weighted down (c = 3)"}
 SEQS, PRESETS = ("09", "10", "12", "13"), ("fog", "dusk", "photo")
 
 
@@ -82,12 +88,14 @@ def main() -> None:
                 if m.exists():
                     d, shipped = json.loads(m.read_text()), _cell(meta_ref3, name)
                     rows.setdefault(label, {})[name] = (d["t_err"], d["r_err"], shipped[2] if shipped else float("nan"))
-            for tag, label in FROZEN_VARIANTS.items():
-                m = VARIANTS / f"frozen_{tag}_town_{p}_{seq}_metrics.json"
-                frozen = rows.get("frozen", {}).get(name)  # refinement leaves the depth as it is
-                if m.exists():
-                    d = json.loads(m.read_text())
-                    rows.setdefault(label, {})[name] = (d["t_err"], d["r_err"], frozen[2] if frozen else float("nan"))
+            for mode, variants in (("frozen", FROZEN_VARIANTS), ("naive online", NAIVE_VARIANTS)):
+                for tag, label in variants.items():
+                    m = VARIANTS / f"{mode.split()[0]}_{tag}_town_{p}_{seq}_metrics.json"
+                    unrefined = rows.get(mode, {}).get(name)  # refinement leaves the depth as it is
+                    if m.exists():
+                        d = json.loads(m.read_text())
+                        rows.setdefault(label, {})[name] = (d["t_err"], d["r_err"],
+                                                            unrefined[2] if unrefined else float("nan"))
             m = REF / f"frozen_refine_town_{p}_{seq}_metrics.json"
             if m.exists():
                 d = json.loads(m.read_text())
@@ -98,7 +106,8 @@ def main() -> None:
                                                               "frozen + refinement, 3 levels",
                                                               "naive online + refinement, 3 levels",
                                                               "meta online + refinement, 3 levels", FED,
-                                                              *FROZEN_VARIANTS.values(), *VARIANTS_ROWS.values()]
+                                                              *FROZEN_VARIANTS.values(),
+                                                              *NAIVE_VARIANTS.values(), *VARIANTS_ROWS.values()]
     print("| seq | row | fog | dusk | photo |\n|---|---|---|---|---|")
     for seq in SEQS:
         for label in order:
@@ -139,5 +148,48 @@ def _counts(rows: dict, names: list[str], suffix: str, frozen: str) -> None:
           f"r_err {better[1]} / {len(done)}")
 
 
+SHIPPED_ROWS = (("learned, frozen", "frozen_far_weight3", "learned, frozen"),
+                ("learned, naive online", "naive_far_weight3", "learned, naive online"),
+                ("learned, meta online", "far_weight3", "learned, meta online"))
+
+
+def shipped() -> None:
+    """Issue 12's table per sequence for the shipped model (module doc, `--shipped`)."""
+    indoor = _summary(BASE / "vo_quality.json").get
+    for seq in SEQS:
+        base = _summary(BASE / ("vo_quality.json" if seq == "09" else f"vo_quality_seq{seq}.json"))
+        for p in PRESETS:
+            name, stem = f"town_{p}/{seq}", f"town_{p}_{seq}"
+            meta = json.loads((VARIANTS / f"far_weight3_{stem}_metrics.json").read_text())
+            lengths = " and ".join(f"{x:.1f}" for x in meta["eval"]["lengths"])
+            print(f"\n**{name}** (600 frames at 64x192; segments {lengths} m)\n")
+            print("| row | t_err % | r_err deg/100 m | depth abs rel |\n|---|---|---|---|")
+            for label in [k for k in base if k.startswith("classical")]:
+                t = base[label][name]
+                print(f"| {label} | {t['t_err']['mean']:.2f} | {t['r_err']['mean']:.2f} | n/a |")
+            frozen = None
+            for label, tag, depth_of in SHIPPED_ROWS:
+                m = VARIANTS / f"{tag}_{stem}_metrics.json"
+                if not m.exists():
+                    print(f"| {label} | - | - | - |")
+                    continue
+                d = json.loads(m.read_text())
+                frozen = d["t_err"] if tag.startswith("frozen") else frozen
+                ratio = f" ({d['t_err'] / frozen:.2f}x frozen)" if frozen and not tag.startswith("frozen") else ""
+                depth = base[depth_of][name]["abs_rel"]["mean"]
+                print(f"| {label} | {d['t_err']:.2f}{ratio} | {d['r_err']:.2f} | {depth:.3f} |")
+    print("\n**room_fr2desk/00** (TUM layout, 300 frames rendered at 96x128; RPE over 1 s)\n")
+    print("| row | RPE m/s | ATE m | depth abs rel |\n|---|---|---|---|")
+    for label in ("classical (KLT + E), 64x192", "classical (KLT + E), 128x416"):
+        t = indoor(label)["room_fr2desk/00"]
+        print(f"| {label} | {t['rpe_trans_rmse']['mean']:.4f} | {t['ate_rmse']['mean']:.3f} | n/a |")
+    for label, tag, depth_of in SHIPPED_ROWS:
+        m = VARIANTS / f"{tag}_room_fr2desk_00_metrics.json"
+        if m.exists():
+            d = json.loads(m.read_text())
+            depth = indoor(depth_of)["room_fr2desk/00"]["abs_rel"]["mean"]
+            print(f"| {label} | {d['rpe_trans_rmse']:.4f} | {d['ate_rmse']:.3f} | {depth:.3f} |")
+
+
 if __name__ == "__main__":
-    main()
+    shipped() if "--shipped" in sys.argv[1:] else main()

@@ -29,6 +29,23 @@ from jaxvo.geometry import camera, sampling, se3, warp
 from jaxvo.geometry.intrinsics import scale_intrinsics
 
 N_PARAMS = 8  # six pose parameters, log gain and offset
+N_TILT = 2  # with `depth_tilt`: the target depth's log-slopes across and down the image
+
+
+def tilt_basis(height: int, width: int, dtype=jnp.float32) -> jax.Array:
+    """`(H, W, 2)` the image coordinates of each pixel centre in [-1, 1], x across and y down:
+    `depth_tilt`'s log-depth `cx x + cy y`."""
+    y = (jnp.arange(height, dtype=dtype) + 0.5) / height * 2.0 - 1.0
+    x = (jnp.arange(width, dtype=dtype) + 0.5) / width * 2.0 - 1.0
+    return jnp.stack(jnp.broadcast_arrays(x[None, :], y[:, None]), -1)
+
+
+def _tilted(depth: jax.Array, params: jax.Array) -> jax.Array:
+    """The depth `(H, W, 1)` times `exp(cx x + cy y)` when `params` carries the tilt (`(10,)`)."""
+    if params.shape[0] == N_PARAMS:
+        return depth
+    basis = tilt_basis(depth.shape[0], depth.shape[1], depth.dtype)
+    return depth * jnp.exp(basis @ params[N_PARAMS:N_PARAMS + N_TILT])[..., None]
 
 
 def residuals(params: jax.Array, target: jax.Array, source: jax.Array, depth: jax.Array, T0: jax.Array,
@@ -36,12 +53,13 @@ def residuals(params: jax.Array, target: jax.Array, source: jax.Array, depth: ja
     """`(H * W * C,)` photometric residuals at `params` and `(H * W * C,)` their validity.
 
     Args:
-        params: `(8,)` the pose increment `xi` (rad, network depth units), log gain, offset.
+        params: `(8,)` the pose increment `xi` (rad, network depth units), log gain, offset; or
+            `(10,)` with the depth's log-slopes `(cx, cy)` too (`refine_level(depth_tilt=...)`).
         target: `(H, W, C)` target image `I_t`; source `(H, W, C)` `I_src`.
         depth: `(H, W, 1)` the target's depth; T0 `(4, 4)` the initial `T_src_tgt`; K `(3, 3)`.
     """
     T = se3.compose(T0, se3.pose_vec_to_matrix(params[:6]))
-    coords, in_front = warp.source_coords(depth[None], T[None], K[None])
+    coords, in_front = warp.source_coords(_tilted(depth, params)[None], T[None], K[None])
     sampled, inside = sampling.bilinear_sample(source[None], coords)
     valid = (inside & in_front)[0].astype(target.dtype)
     r = jnp.exp(params[6]) * sampled[0] + params[7] - target
@@ -59,9 +77,12 @@ def linearize(params: jax.Array, target: jax.Array, source: jax.Array, depth: ja
         dr / dxi = e^a (I_u du/dP + I_v dv/dP) dP/dT dT/dxi,   dr / da = e^a I_s(u, v),   dr / db = 1,
 
     `du/dP = (K_0 - u K_2) / (K P)_z` (rows of K), `dP_i / dT_ij = X_j`, and `dT/dxi` (12 x 6)
-    by `jax.jacfwd` of the 4x4 map alone. Returns `(J, (r, valid))` as `jacfwd(..., has_aux)`.
+    by `jax.jacfwd` of the 4x4 map alone. With the depth's tilt (`params` `(10,)`, the depth
+    `D exp(cx x + cy y)`), `dP / d log D = R X` and `dr / dc = (dr / d log D) (x, y)`. Returns
+    `(J, (r, valid))` as `jacfwd(..., has_aux)`, `J` `(H * W * C, len(params))`.
     """
     xi = params[:6]
+    depth = _tilted(depth, params)
     T_of = lambda q: se3.compose(T0, se3.pose_vec_to_matrix(q))[:3, :4].reshape(12)  # noqa: E731
     dT = jax.jacfwd(T_of)(xi)  # (12, 6)
     T = se3.compose(T0, se3.pose_vec_to_matrix(xi))
@@ -80,8 +101,13 @@ def linearize(params: jax.Array, target: jax.Array, source: jax.Array, depth: ja
     g = gain * (s_u[..., None] * du_dP[:, :, None] + s_v[..., None] * dv_dP[:, :, None])  # (H, W, C, 3)
     Xh = jnp.concatenate([X, jnp.ones_like(X[..., :1])], -1)  # (H, W, 4)
     J_T = (g[..., :, None] * Xh[:, :, None, None, :]).reshape(*target.shape, 12)  # dr/dT, (H, W, C, 12)
-    J = jnp.concatenate([J_T @ dT, (gain * sampled)[..., None], jnp.ones_like(r)[..., None]], -1) * valid[..., None]
-    return J.reshape(-1, N_PARAMS), (r.reshape(-1), valid.reshape(-1))
+    cols = [J_T @ dT, (gain * sampled)[..., None], jnp.ones_like(r)[..., None]]
+    if params.shape[0] > N_PARAMS:  # d r / d log D = g . (R X), times the tilt's basis
+        j_log_depth = jnp.sum(g * (X @ T[:3, :3].T)[:, :, None, :], -1)  # (H, W, C)
+        basis = tilt_basis(*target.shape[:2], target.dtype)
+        cols.append(j_log_depth[..., None] * basis[:, :, None, :])
+    J = jnp.concatenate(cols, -1) * valid[..., None]
+    return J.reshape(-1, params.shape[0]), (r.reshape(-1), valid.reshape(-1))
 
 
 def solve_spd(A: jax.Array, b: jax.Array) -> jax.Array:
@@ -107,7 +133,8 @@ def solve_spd(A: jax.Array, b: jax.Array) -> jax.Array:
 def refine_level(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_tgt: ArrayLike, K: ArrayLike, *,
                  iters: int = 8, huber: float = 0.02, damping: float = 1e-3, affine: bool = True,
                  translation: bool | tuple = True, jacobian: str = "analytic",
-                 weight: ArrayLike | None = None) -> jax.Array:
+                 weight: ArrayLike | None = None, depth_tilt: float | None = None,
+                 tilt0: ArrayLike | None = None, return_tilt: bool = False) -> jax.Array:
     """Refines `T_src_tgt` by Gauss-Newton on the warp's photometric residuals.
 
     Args:
@@ -126,6 +153,16 @@ def refine_level(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_t
             faster) or "autodiff" (`jax.jacfwd` of the residuals, its oracle in the tests).
         weight: `(H, W, 1)` a weight >= 0 of each target pixel's residuals, in the robust cost
             and the normal equations (None: all 1; a pixel of weight 0 takes no part).
+        depth_tilt: None (off), or also estimate a tilt of the target's depth, `D exp(cx x + cy
+            y)` with `(x, y)` in [-1, 1] across and down the image (`tilt_basis`), with a
+            Gaussian prior `0.5 depth_tilt M |c|^2` in the cost (M the number of residuals, so
+            that the weight reads per residual, as the residuals' squares do). The network's
+            depth errors have such a left-right tilt, which a refinement that holds the depth
+            fixed turns into yaw (jaxvo/pretrained/README.md); the tilt is the refinement's
+            own, returned only with `return_tilt`.
+        tilt0: `(2,)` the tilt to start from (None: zero), with `depth_tilt`; the prior pulls
+            toward zero.
+        return_tilt: return `(T, tilt (2,))` instead of `T` (with `depth_tilt`).
 
     Returns:
         `(4, 4)` the refined `T_src_tgt`; the initial one where an iteration gives a non-finite
@@ -137,7 +174,8 @@ def refine_level(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_t
     chex.assert_equal_shape([target, source])
     if jacobian not in ("autodiff", "analytic"):
         raise ValueError(f"jacobian={jacobian!r}: expected 'autodiff' or 'analytic'")
-    free = jnp.ones(N_PARAMS, target.dtype)
+    n = N_PARAMS + (N_TILT if depth_tilt is not None else 0)
+    free = jnp.ones(n, target.dtype)
     if not affine:
         free = free.at[6:].set(0.0)
     for i, on in enumerate((translation,) * 3 if isinstance(translation, bool) else translation):
@@ -153,9 +191,12 @@ def refine_level(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_t
 
     pixel_w = 1.0 if weight is None else jnp.broadcast_to(jnp.asarray(weight, target.dtype), target.shape).reshape(-1)
 
-    def cost(r):
+    prior = None if depth_tilt is None else jnp.zeros(n, target.dtype).at[N_PARAMS:].set(float(depth_tilt) * target.size)
+
+    def cost(r, p):
         a = jnp.abs(r)
-        return jnp.sum(pixel_w * jnp.where(a < huber, 0.5 * a**2, huber * (a - 0.5 * huber)))
+        data = jnp.sum(pixel_w * jnp.where(a < huber, 0.5 * a**2, huber * (a - 0.5 * huber)))
+        return data if prior is None else data + 0.5 * jnp.sum(prior * p**2)
 
     def step(carry, _):
         p, best, lam = carry
@@ -167,17 +208,22 @@ def refine_level(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_t
         w = jnp.where(jnp.abs(r) < huber, 1.0, huber / jnp.maximum(jnp.abs(r), 1e-12)) * valid * pixel_w
         H = (J * w[:, None]).T @ J
         g = (J * w[:, None]).T @ r
-        H = H + lam * jnp.diag(jnp.diag(H)) + 1e-9 * jnp.eye(N_PARAMS, dtype=H.dtype)
+        if prior is not None:
+            H, g = H + jnp.diag(prior), g + prior * p
+        H = H + lam * jnp.diag(jnp.diag(H)) + 1e-9 * jnp.eye(n, dtype=H.dtype)
         new = p - solve_spd(H, g) * free
-        c = cost(fn(new)[0])
+        c = cost(fn(new)[0], new)
         ok = jnp.isfinite(c) & jnp.all(jnp.isfinite(new)) & (c <= best)
         # Levenberg: a step that lowers the cost is taken and the damping relaxed; one that
         # does not is refused and the next is damped ten times more.
         return (jnp.where(ok, new, p), jnp.where(ok, c, best), jnp.where(ok, lam * 0.1, lam * 10.0)), None
 
-    p0 = jnp.zeros(N_PARAMS, target.dtype)
-    (p, _, _), _ = jax.lax.scan(step, (p0, cost(fn(p0)[0]), jnp.asarray(damping, target.dtype)), None, length=iters)
-    return se3.compose(T0, se3.pose_vec_to_matrix(p[:6]))
+    p0 = jnp.zeros(n, target.dtype)
+    if depth_tilt is not None and tilt0 is not None:
+        p0 = p0.at[N_PARAMS:].set(jnp.asarray(tilt0, target.dtype))
+    (p, _, _), _ = jax.lax.scan(step, (p0, cost(fn(p0)[0], p0), jnp.asarray(damping, target.dtype)), None, length=iters)
+    T = se3.compose(T0, se3.pose_vec_to_matrix(p[:6]))
+    return (T, p[N_PARAMS:]) if return_tilt else T
 
 
 def refine_pose(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_tgt: ArrayLike, K: ArrayLike, *,
@@ -188,7 +234,8 @@ def refine_pose(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_tg
     the pixel weights `(H, W, 1)` (2x2 means; None: all 1) and the intrinsics
     (`scale_intrinsics`), so that a motion of several pixels at full size is
     within the bilinear gradient's reach at the coarsest; its pose starts the next finer level.
-    `H` and `W` must be divisible by `2 ** (levels - 1)`. Keywords as `refine_level`.
+    `H` and `W` must be divisible by `2 ** (levels - 1)`. Keywords as `refine_level`; with
+    `depth_tilt` each level starts from the tilt the coarser one found.
     """
     target, source, depth = jnp.asarray(target), jnp.asarray(source), jnp.asarray(depth)
     K = jnp.asarray(K, target.dtype)
@@ -199,6 +246,10 @@ def refine_pose(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_tg
         pyramid.append((*(sampling.area_downsample(x, 2) for x in (t, s_, inv)),
                         None if w is None else sampling.area_downsample(w, 2), scale_intrinsics(k, 0.5, 0.5)))
     T = jnp.asarray(T_src_tgt, target.dtype)
+    tilt = None
     for t, s_, inv, w, k in reversed(pyramid):
-        T = refine_level(t, s_, 1.0 / inv, T, k, weight=w, **kw)
+        if kw.get("depth_tilt") is None:
+            T = refine_level(t, s_, 1.0 / inv, T, k, weight=w, **kw)
+        else:  # the depth's tilt, in image coordinates, carries over from level to level
+            T, tilt = refine_level(t, s_, 1.0 / inv, T, k, weight=w, tilt0=tilt, return_tilt=True, **kw)
     return T

@@ -376,7 +376,8 @@ def refine_outputs(window: dict, out: dict, a: AdaptConfig, *, which: jax.Array 
     """`out` with its relative poses refined by direct photometric alignment (`adapt.refine_*`,
     `jaxvo.geometry.refine`): pair j's target is frame j + 1 with the depth of the forward the
     poses came from, its source frame j, at the window's (the loss's) resolution; with
-    `adapt.refine_far_weight` its residuals weighted by `far_weight` of that depth.
+    `adapt.refine_far_weight` its residuals weighted by `far_weight` of that depth; with
+    `adapt.refine_tilt` that depth's tilt estimated with the pose (`refine_pose(depth_tilt=...)`).
 
     `which` `(N - 1,)` bool (traced): the pairs to refine, the others left as they are; the
     pairs then go through one `lax.scan` whose body refines its pair or passes it
@@ -389,7 +390,7 @@ def refine_outputs(window: dict, out: dict, a: AdaptConfig, *, which: jax.Array 
     T = jax.lax.stop_gradient(out["T_prev_cur"])
     refine = functools.partial(refine_pose, levels=a.refine_levels, iters=a.refine_iters,
                                translation=(bool(a.refine_lateral), True, True), jacobian=a.refine_jacobian,
-                               K=K)
+                               K=K, **({"depth_tilt": a.refine_tilt_prior} if a.refine_tilt else {}))
     pairs = (images[1:], images[:-1], depth[1:], T)
     if a.refine_far_weight > 0:
         pairs = (*pairs, far_weight(depth[1:], a.refine_far_weight))

@@ -460,16 +460,18 @@ def test_refinement_at_stride_one_refines_the_pairs_each_window_writes(adapt, tm
 
 
 def test_mirrored_refinement_changes_only_the_written_poses(adapt, tmp_path):
-    """`adapt.refine_depth_flip` / `adapt.refine_mirror_pose` / `adapt.refine_far_weight`: the
-    refinement starts from the mirrored window's depth and pose blended in and weighs its pixels
-    by their depth; the losses are the refined run's without it, the poses differ and are finite."""
+    """`adapt.refine_depth_flip` / `adapt.refine_mirror_pose` / `adapt.refine_far_weight` /
+    `adapt.refine_tilt`: the refinement starts from the mirrored window's depth and pose blended
+    in, weighs its pixels by their depth and estimates the depth's tilt; the losses are the
+    refined run's without it, the poses differ and are finite."""
     plain_cfg = config.override(CFG, ["adapt.stride=1", "adapt.refine_levels=1", "adapt.refine_iters=2"])
     cfg = config.override(plain_cfg, ["adapt.refine_depth_flip=True", "adapt.refine_mirror_pose=True",
-                                      "adapt.refine_far_weight=1.0"])
+                                      "adapt.refine_far_weight=1.0", "adapt.refine_tilt=True"])
     plain_m, plain, _ = adapt("none", cfg=plain_cfg)
     m, est, _ = adapt("none", cfg=cfg, out=tmp_path)
     assert m["refine_depth_flip"] and m["refine_mirror_pose"] and not plain_m["refine_depth_flip"]
     assert m["refine_far_weight"] == 1.0 and plain_m["refine_far_weight"] == 0.0
+    assert m["refine_tilt"] and m["refine_tilt_prior"] == 1e-6 and plain_m["refine_tilt_prior"] is None
     np.testing.assert_allclose(m["loss_mean"], plain_m["loss_mean"], rtol=1e-6)
     assert est.shape == plain.shape and np.all(np.isfinite(est))
     assert np.abs(est - plain).max() > 1e-6

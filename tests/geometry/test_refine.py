@@ -6,6 +6,8 @@ the truth; an untextured pair stays put."""
 
 from __future__ import annotations
 
+import functools
+
 import cv2
 import jax
 import jax.numpy as jnp
@@ -213,3 +215,39 @@ def test_far_weight_by_hand():
     np.testing.assert_allclose(far_weight(d, 1.0)[0, 0, :, 0], [2 * 1 / 5, 2 * 2 / 6, 1.0, 2 * 8 / 12, 2 * 16 / 20],
                                rtol=1e-6)
     np.testing.assert_allclose(far_weight(d, 1e-6), 1.0, rtol=1e-5)
+
+
+def test_analytic_jacobian_with_the_depth_tilt_is_jacfwds(analytic):
+    """`linearize` with the depth's tilt `(cx, cy)` (10 parameters) against `jax.jacfwd`."""
+    from jaxvo.geometry.refine import linearize, residuals
+
+    target, source, depth, T, K = (jnp.asarray(x) for x in analytic)
+    start = jnp.asarray(_perturbed(np.asarray(T), (0.3, -0.4, 0.2), (0.0, 0.02, -0.05)))
+    p = jnp.asarray([0.002, -0.003, 0.001, 0.0, 0.01, 0.02, 0.05, -0.01, 0.08, -0.05], jnp.float32)
+    J, (r, _) = linearize(p, target, source, depth, start, K)
+    J_ref = jax.jacfwd(lambda q: residuals(q, target, source, depth, start, K)[0])(p)
+    assert J.shape == (target.size, 10)
+    np.testing.assert_allclose(r, residuals(p, target, source, depth, start, K)[0], atol=1e-6)
+    np.testing.assert_allclose(J, J_ref, atol=1e-5 * float(jnp.abs(J_ref).max()))
+
+
+def test_depth_tilt_finds_a_tilted_depth_the_fixed_depth_turns_into_rotation(analytic):
+    """The target's depth given with a left-right tilt, `D exp(0.15 x)` (15 % too far at the right
+    edge, too near at the left): held fixed, the refinement trades it for a wrong rotation; with
+    `depth_tilt` it estimates the tilt (returned with `return_tilt`) and the rotation error
+    shrinks. With a huge prior weight the tilt stays at zero (the fixed-depth result)."""
+    from jaxvo.geometry.refine import refine_level, tilt_basis
+
+    target, source, depth, T, K = analytic
+    tilted = depth * np.exp(0.15 * np.asarray(tilt_basis(*SIZE))[..., :1])
+    start = _perturbed(T, (0.2, -0.3, 0.1), (0.0, 0.02, -0.05))
+    kw = dict(levels=3, iters=10, translation=(False, True, True))
+    fixed = _errors(_refine(target, source, tilted, start, K, **kw), T)[0]
+    tilt = jax.jit(functools.partial(refine_pose, **kw, depth_tilt=1e-6))
+    free = _errors(tilt(target, source, tilted, start, K), T)[0]
+    assert fixed > 0.05 and free < 0.2 * fixed, (fixed, free)
+    T1, c = refine_level(target, source, tilted, start, K, iters=10, translation=(False, True, True),
+                         depth_tilt=1e-6, return_tilt=True)
+    assert -0.16 < float(c[0]) < -0.14 and abs(float(c[1])) < 0.01, c  # the tilt undone
+    stiff = jax.jit(functools.partial(refine_pose, **kw, depth_tilt=1e3))(target, source, tilted, start, K)
+    np.testing.assert_allclose(np.asarray(stiff), np.asarray(_refine(target, source, tilted, start, K, **kw)), atol=1e-4)

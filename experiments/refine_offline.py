@@ -1,0 +1,108 @@
+"""The pose refinement of `jaxvo adapt` (`adapt.refine_*`), run offline on a finished run's network
+poses and saved depths, so that refinement settings can be compared on many sequences in
+seconds each instead of a run each (issue 12).
+
+The run is one without refinement that saved its depths (`jaxvo adapt ... --set
+adapt.refine_levels=0 --save-depth --out RUN`): its poses are the network's, and its depth of
+frame t is the one the online refinement holds fixed for the pair (t - 1, t). Each pair is
+refined with `jaxvo.geometry.refine.refine_pose` as `jaxvo.meta.online.refine_outputs` does (the
+lateral translation kept), its pixels weighted by `far_weight` with `--far C`; the result is
+evaluated as `jaxvo adapt` evaluates (`jaxvo.eval.sequence.segment_lengths`, scale alignment).
+The depths come back from 16-bit PNGs (1/256 of a unit), so the poses agree with an online run
+of the same settings to that rounding, not bit for bit.
+
+    python experiments/refine_offline.py RUN SEQDIR GT [--levels 3] [--far 3] [--set KEY=VALUE ...] [--out EST.txt]
+
+`--set` passes keywords to `refine_pose` (numbers or booleans, e.g. `--set iters=12`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def _value(text: str):
+    if text in ("True", "False"):
+        return text == "True"
+    try:
+        return int(text)
+    except ValueError:
+        return float(text)
+
+
+def load_run(run: Path, seqdir: Path):
+    """`(rel (T-1, 4, 4), images (T, H, W, 3), depth (T, H, W, 1), K (3, 3))` of a run and its sequence."""
+    import cv2
+
+    from jaxvo.poses.files import read_kitti
+    from jaxvo.poses.se3 import relative_poses
+
+    rel = relative_poses(read_kitti(run / "poses_kitti.txt")).astype(np.float32)
+    files = sorted((seqdir / "image_2").glob("*.png"))
+    images = np.stack([cv2.cvtColor(cv2.imread(str(f)), cv2.COLOR_BGR2RGB) for f in files]).astype(np.float32) / 255
+    depth = np.stack([cv2.imread(str(f), cv2.IMREAD_UNCHANGED) for f in sorted((run / "depth").glob("[0-9]*.png"))])
+    depth = np.maximum(depth.astype(np.float32) / 256.0, 1e-3)[..., None]
+    line = next(x for x in open(seqdir / "calib.txt") if x.startswith(("P2", "P0")))
+    K = np.array(line.split()[1:], np.float32).reshape(3, 4)[:, :3]
+    if not len(rel) + 1 == len(images) == len(depth):
+        raise ValueError(f"{run}: {len(rel) + 1} poses, {len(images)} images, {len(depth)} depths")
+    if images.shape[1:3] != depth.shape[1:3]:
+        raise ValueError(f"{run}: depth {depth.shape[1:3]} against images {images.shape[1:3]} (render at the model's size)")
+    return rel, images, depth, K
+
+
+def refine_run(rel, images, depth, K, *, levels: int, far: float, chunk: int = 50, **kw) -> np.ndarray:
+    """`(T-1, 4, 4)` refined relative poses: pair j (frames j -> j + 1) with target j + 1."""
+    import jax
+
+    from jaxvo.geometry.refine import refine_pose
+    from jaxvo.meta.online import far_weight
+
+    def one(target, source, d, T0):
+        w = far_weight(d, far) if far > 0 else None
+        return refine_pose(target, source, d, T0, K, levels=levels, weight=w,
+                           translation=(False, True, True), **kw)
+
+    f = jax.jit(jax.vmap(one))
+    out = []
+    for i in range(0, len(rel), chunk):
+        j = np.arange(i, min(i + chunk, len(rel)))
+        out.append(np.asarray(f(images[j + 1], images[j], depth[j + 1], rel[j])))
+    return np.concatenate(out)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("run", type=Path)
+    p.add_argument("seqdir", type=Path)
+    p.add_argument("gt", type=Path)
+    p.add_argument("--levels", type=int, default=3)
+    p.add_argument("--far", type=float, default=3.0, help="adapt.refine_far_weight (0: off; default 3, shipped)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="refine_pose keywords")
+    p.add_argument("--out", type=Path, help="write the refined trajectory here (KITTI format)")
+    a = p.parse_args()
+
+    from jaxvo.eval.report import evaluate
+    from jaxvo.eval.sequence import segment_lengths
+    from jaxvo.poses.files import read_kitti, write_kitti
+    from jaxvo.poses.se3 import chain_relative
+
+    kw = {k: _value(v) for k, v in (s.split("=", 1) for s in a.set)}
+    t0 = time.perf_counter()
+    rel, images, depth, K = load_run(a.run, a.seqdir)
+    est = chain_relative(refine_run(rel, images, depth, K, levels=a.levels, far=a.far, **kw))
+    if a.out:
+        write_kitti(a.out, est)
+    gt = read_kitti(a.gt)
+    r = evaluate(gt, est, fmt="kitti", align="scale", lengths=segment_lengths(gt))
+    print(json.dumps({"run": str(a.run), "levels": a.levels, "far": a.far, **kw, "t_err": round(r["t_err"], 3),
+                      "r_err": round(r["r_err"], 3), "s": round(time.perf_counter() - t0, 1)}))
+
+
+if __name__ == "__main__":
+    main()
