@@ -19,7 +19,7 @@ rel they show), and the frozen and naive online rows of c = 3 from
 `frozen|naive_far_weight3_town_<preset>_<id>_metrics.json` (`jaxvo adapt --online none|naive` of the
 shipped file).
 Prints one markdown table and the counts against the targets for each refined meta online row.
-With `--shipped`: issue 12's table for the shipped model alone (c = 3), one per sequence, with its
+With `--shipped`: issue 12's table for the shipped model alone (c = 3 and the depth tilt), one per sequence, with its
 segment lengths, the classical rows and the depth's abs rel, and the indoor sequence.
 
     python experiments/refine_table.py [--shipped]
@@ -37,6 +37,11 @@ REF = HERE / "results" / "mini_batch8_wide_jitter_fullres_ft_refine_online"
 REF3 = HERE / "results" / "mini_batch8_wide_jitter_fullres_ft_refine3_online"
 WARP = HERE / "results" / "mini_batch8_wide_jitter_fullres_ft_refine3_warp_online"
 VARIANTS = HERE / "results" / "refine_variants"
+OFFLINE = HERE / "results" / "refine_offline" / "tilt.json"  # experiments/refine_offline.py on saved depths
+TILT = "c = 3, tilt 1e-6"  # the shipped refinement since the eleventh session
+OFFLINE_ROWS = {"frozen": "frozen + refinement, 3 levels, c = 3, depth tilt",
+                "naive": "naive online + refinement, 3 levels, c = 3, depth tilt",
+                "meta": "meta online + refinement, 3 levels, c = 3, depth tilt"}
 FED = "meta online + refinement, 3 levels, fed back to D_i"
 VARIANTS_ROWS = {"depth_flip": "meta online + refinement, 3 levels, mirrored depth",
                  "mirror_pose": "meta online + refinement, 3 levels, mirrored depth and pose",
@@ -96,6 +101,12 @@ def main() -> None:
                         d = json.loads(m.read_text())
                         rows.setdefault(label, {})[name] = (d["t_err"], d["r_err"],
                                                             unrefined[2] if unrefined else float("nan"))
+            offline = json.loads(OFFLINE.read_text())["rows"].get(TILT, {}) if OFFLINE.exists() else {}
+            for mode, label in OFFLINE_ROWS.items():
+                unrefined = rows.get({"frozen": "frozen", "naive": "naive online", "meta": "meta online"}[mode], {}).get(name)
+                if name in offline.get(mode, {}):
+                    d = offline[mode][name]
+                    rows.setdefault(label, {})[name] = (d["t_err"], d["r_err"], unrefined[2] if unrefined else float("nan"))
             m = REF / f"frozen_refine_town_{p}_{seq}_metrics.json"
             if m.exists():
                 d = json.loads(m.read_text())
@@ -107,7 +118,8 @@ def main() -> None:
                                                               "naive online + refinement, 3 levels",
                                                               "meta online + refinement, 3 levels", FED,
                                                               *FROZEN_VARIANTS.values(),
-                                                              *NAIVE_VARIANTS.values(), *VARIANTS_ROWS.values()]
+                                                              *NAIVE_VARIANTS.values(), *VARIANTS_ROWS.values(),
+                                                              *OFFLINE_ROWS.values()]
     print("| seq | row | fog | dusk | photo |\n|---|---|---|---|---|")
     for seq in SEQS:
         for label in order:
@@ -119,7 +131,9 @@ def main() -> None:
     for suffix, frozen in (("", ""), (", 3 levels", ", 3 levels"), (", 3 levels, fed back to D_i", ", 3 levels"),
                            *((label.removeprefix("meta online + refinement"),
                               FROZEN_VARIANTS[tag].removeprefix("frozen + refinement") if tag in FROZEN_VARIANTS else ", 3 levels")
-                             for tag, label in VARIANTS_ROWS.items())):
+                             for tag, label in VARIANTS_ROWS.items()),
+                           (OFFLINE_ROWS["meta"].removeprefix("meta online + refinement"),
+                            OFFLINE_ROWS["frozen"].removeprefix("frozen + refinement"))):
         _counts(rows, names, suffix, frozen)
 
 
@@ -148,19 +162,21 @@ def _counts(rows: dict, names: list[str], suffix: str, frozen: str) -> None:
           f"r_err {better[1]} / {len(done)}")
 
 
-SHIPPED_ROWS = (("learned, frozen", "frozen_far_weight3", "learned, frozen"),
-                ("learned, naive online", "naive_far_weight3", "learned, naive online"),
-                ("learned, meta online", "far_weight3", "learned, meta online"))
+SHIPPED_ROWS = (("learned, frozen", "frozen", "learned, frozen"),
+                ("learned, naive online", "naive", "learned, naive online"),
+                ("learned, meta online", "meta", "learned, meta online"))
 
 
 def shipped() -> None:
-    """Issue 12's table per sequence for the shipped model (module doc, `--shipped`)."""
+    """Issue 12's table per sequence for the shipped model (module doc, `--shipped`): the driving
+    rows from `OFFLINE` (`TILT`), the indoor ones from `refine_variants/<mode>_tilt_room_fr2desk_00_metrics.json`."""
     indoor = _summary(BASE / "vo_quality.json").get
+    offline = json.loads(OFFLINE.read_text())["rows"][TILT]
     for seq in SEQS:
         base = _summary(BASE / ("vo_quality.json" if seq == "09" else f"vo_quality_seq{seq}.json"))
         for p in PRESETS:
             name, stem = f"town_{p}/{seq}", f"town_{p}_{seq}"
-            meta = json.loads((VARIANTS / f"far_weight3_{stem}_metrics.json").read_text())
+            meta = json.loads((VARIANTS / f"far_weight3_{stem}_metrics.json").read_text())  # same segments
             lengths = " and ".join(f"{x:.1f}" for x in meta["eval"]["lengths"])
             print(f"\n**{name}** (600 frames at 64x192; segments {lengths} m)\n")
             print("| row | t_err % | r_err deg/100 m | depth abs rel |\n|---|---|---|---|")
@@ -168,14 +184,13 @@ def shipped() -> None:
                 t = base[label][name]
                 print(f"| {label} | {t['t_err']['mean']:.2f} | {t['r_err']['mean']:.2f} | n/a |")
             frozen = None
-            for label, tag, depth_of in SHIPPED_ROWS:
-                m = VARIANTS / f"{tag}_{stem}_metrics.json"
-                if not m.exists():
+            for label, mode, depth_of in SHIPPED_ROWS:
+                d = offline.get(mode, {}).get(name)
+                if d is None:
                     print(f"| {label} | - | - | - |")
                     continue
-                d = json.loads(m.read_text())
-                frozen = d["t_err"] if tag.startswith("frozen") else frozen
-                ratio = f" ({d['t_err'] / frozen:.2f}x frozen)" if frozen and not tag.startswith("frozen") else ""
+                frozen = d["t_err"] if mode == "frozen" else frozen
+                ratio = f" ({d['t_err'] / frozen:.2f}x frozen)" if frozen and mode != "frozen" else ""
                 depth = base[depth_of][name]["abs_rel"]["mean"]
                 print(f"| {label} | {d['t_err']:.2f}{ratio} | {d['r_err']:.2f} | {depth:.3f} |")
     print("\n**room_fr2desk/00** (TUM layout, 300 frames rendered at 96x128; RPE over 1 s)\n")
@@ -183,8 +198,8 @@ def shipped() -> None:
     for label in ("classical (KLT + E), 64x192", "classical (KLT + E), 128x416"):
         t = indoor(label)["room_fr2desk/00"]
         print(f"| {label} | {t['rpe_trans_rmse']['mean']:.4f} | {t['ate_rmse']['mean']:.3f} | n/a |")
-    for label, tag, depth_of in SHIPPED_ROWS:
-        m = VARIANTS / f"{tag}_room_fr2desk_00_metrics.json"
+    for label, mode, depth_of in SHIPPED_ROWS:
+        m = VARIANTS / f"{mode}_tilt_room_fr2desk_00_metrics.json"
         if m.exists():
             d = json.loads(m.read_text())
             depth = indoor(depth_of)["room_fr2desk/00"]["abs_rel"]["mean"]

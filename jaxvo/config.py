@@ -236,7 +236,7 @@ class AdaptConfig:
     # down the image, `D exp(cx x + cy y)` (x, y in [-1, 1]), under a Gaussian prior of weight
     # `refine_tilt_prior` per residual (jaxvo/geometry/refine.py `depth_tilt`), so that a
     # left-right tilt of the network's depth is not turned into yaw. False: off (the depth as
-    # the network gives it).
+    # the network gives it); no effect with refine_levels = 0, as refine_far_weight.
     refine_tilt: bool = False
     refine_tilt_prior: float = 1e-6
 
@@ -482,8 +482,6 @@ def validate(cfg: Config) -> Config:
     need(a.refine_levels > 0 or not a.refine_depth_flip, "adapt.refine_depth_flip", a.refine_depth_flip,
          "False with adapt.refine_levels=0: it mirrors the refinement's depth")
     need(a.refine_far_weight >= 0, "adapt.refine_far_weight", a.refine_far_weight, "a weight >= 0 (0: off)")
-    need(a.refine_levels > 0 or not a.refine_tilt, "adapt.refine_tilt", a.refine_tilt,
-         "False with adapt.refine_levels=0: it is part of the refinement")
     need(a.refine_tilt_prior >= 0, "adapt.refine_tilt_prior", a.refine_tilt_prior, "a weight >= 0")
     need(a.refine_depth_flip or not a.refine_mirror_pose, "adapt.refine_mirror_pose", a.refine_mirror_pose,
          "False without adapt.refine_depth_flip: the mirrored pose comes from the same forward")

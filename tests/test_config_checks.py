@@ -28,7 +28,6 @@ BAD = [
     ("adapt.refine_depth_flip=True", "adapt.refine_depth_flip=True: expected False with adapt.refine_levels=0"),
     ("adapt.refine_mirror_pose=True", "adapt.refine_mirror_pose=True: expected False without adapt.refine_depth_flip"),
     ("adapt.refine_far_weight=-1", "adapt.refine_far_weight=-1.0: expected a weight >= 0 (0: off)"),
-    ("adapt.refine_tilt=True", "adapt.refine_tilt=True: expected False with adapt.refine_levels=0"),
     ("adapt.refine_tilt_prior=-1", "adapt.refine_tilt_prior=-1.0: expected a weight >= 0"),
     ("adapt.refine_prior_on=d_j", "adapt.refine_prior_on='d_j': expected one of 'all', 'd_i'"),
     ("loss.lambda_p=-1", "loss.lambda_p=-1.0: expected a weight >= 0"),
