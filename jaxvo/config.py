@@ -239,6 +239,8 @@ class AdaptConfig:
     # the network gives it); no effect with refine_levels = 0, as refine_far_weight.
     refine_tilt: bool = False
     refine_tilt_prior: float = 1e-6
+    # The tilt's terms: 1, the plane `cx x + cy y`; 2, a quadratic (also x^2, x y, y^2).
+    refine_tilt_degree: int = 1
 
 
 @dataclasses.dataclass(frozen=True)
@@ -483,6 +485,7 @@ def validate(cfg: Config) -> Config:
          "False with adapt.refine_levels=0: it mirrors the refinement's depth")
     need(a.refine_far_weight >= 0, "adapt.refine_far_weight", a.refine_far_weight, "a weight >= 0 (0: off)")
     need(a.refine_tilt_prior >= 0, "adapt.refine_tilt_prior", a.refine_tilt_prior, "a weight >= 0")
+    need(a.refine_tilt_degree in (1, 2), "adapt.refine_tilt_degree", a.refine_tilt_degree, "1 (a plane) or 2 (a quadratic)")
     need(a.refine_depth_flip or not a.refine_mirror_pose, "adapt.refine_mirror_pose", a.refine_mirror_pose,
          "False without adapt.refine_depth_flip: the mirrored pose comes from the same forward")
     need(a.refine_levels > 0 or not (a.refine_distill > 0 or a.refine_warp), "adapt.refine_distill / refine_warp",

@@ -30,22 +30,26 @@ from jaxvo.geometry.intrinsics import scale_intrinsics
 
 N_PARAMS = 8  # six pose parameters, log gain and offset
 N_TILT = 2  # with `depth_tilt`: the target depth's log-slopes across and down the image
+TILT_TERMS = {1: 2, 2: 5}  # `tilt_degree`: the log-depth's terms, (x, y) and with (x^2, x y, y^2)
 
 
-def tilt_basis(height: int, width: int, dtype=jnp.float32) -> jax.Array:
-    """`(H, W, 2)` the image coordinates of each pixel centre in [-1, 1], x across and y down:
-    `depth_tilt`'s log-depth `cx x + cy y`."""
+def tilt_basis(height: int, width: int, dtype=jnp.float32, terms: int = N_TILT) -> jax.Array:
+    """`(H, W, terms)` the image coordinates of each pixel centre in [-1, 1], x across and y
+    down, and with `terms = 5` their products `(x^2 - 1/3, x y, y^2 - 1/3)` (zero mean over the
+    image): `depth_tilt`'s log-depth is the basis times its parameters."""
     y = (jnp.arange(height, dtype=dtype) + 0.5) / height * 2.0 - 1.0
     x = (jnp.arange(width, dtype=dtype) + 0.5) / width * 2.0 - 1.0
-    return jnp.stack(jnp.broadcast_arrays(x[None, :], y[:, None]), -1)
+    x, y = jnp.broadcast_arrays(x[None, :], y[:, None])
+    cols = [x, y, x * x - 1.0 / 3.0, x * y, y * y - 1.0 / 3.0]
+    return jnp.stack(cols[:terms], -1)
 
 
 def _tilted(depth: jax.Array, params: jax.Array) -> jax.Array:
-    """The depth `(H, W, 1)` times `exp(cx x + cy y)` when `params` carries the tilt (`(10,)`)."""
+    """The depth `(H, W, 1)` times `exp(basis @ c)` when `params` carries the tilt `c` (`(8 + terms,)`)."""
     if params.shape[0] == N_PARAMS:
         return depth
-    basis = tilt_basis(depth.shape[0], depth.shape[1], depth.dtype)
-    return depth * jnp.exp(basis @ params[N_PARAMS:N_PARAMS + N_TILT])[..., None]
+    basis = tilt_basis(depth.shape[0], depth.shape[1], depth.dtype, params.shape[0] - N_PARAMS)
+    return depth * jnp.exp(basis @ params[N_PARAMS:])[..., None]
 
 
 def residuals(params: jax.Array, target: jax.Array, source: jax.Array, depth: jax.Array, T0: jax.Array,
@@ -104,7 +108,7 @@ def linearize(params: jax.Array, target: jax.Array, source: jax.Array, depth: ja
     cols = [J_T @ dT, (gain * sampled)[..., None], jnp.ones_like(r)[..., None]]
     if params.shape[0] > N_PARAMS:  # d r / d log D = g . (R X), times the tilt's basis
         j_log_depth = jnp.sum(g * (X @ T[:3, :3].T)[:, :, None, :], -1)  # (H, W, C)
-        basis = tilt_basis(*target.shape[:2], target.dtype)
+        basis = tilt_basis(*target.shape[:2], target.dtype, params.shape[0] - N_PARAMS)
         cols.append(j_log_depth[..., None] * basis[:, :, None, :])
     J = jnp.concatenate(cols, -1) * valid[..., None]
     return J.reshape(-1, params.shape[0]), (r.reshape(-1), valid.reshape(-1))
@@ -134,7 +138,7 @@ def refine_level(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_t
                  iters: int = 8, huber: float = 0.02, damping: float = 1e-3, affine: bool = True,
                  translation: bool | tuple = True, jacobian: str = "analytic",
                  weight: ArrayLike | None = None, depth_tilt: float | None = None,
-                 tilt0: ArrayLike | None = None, return_tilt: bool = False) -> jax.Array:
+                 tilt0: ArrayLike | None = None, return_tilt: bool = False, tilt_degree: int = 1) -> jax.Array:
     """Refines `T_src_tgt` by Gauss-Newton on the warp's photometric residuals.
 
     Args:
@@ -160,9 +164,11 @@ def refine_level(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_t
             depth errors have such a left-right tilt, which a refinement that holds the depth
             fixed turns into yaw (jaxvo/pretrained/README.md); the tilt is the refinement's
             own, returned only with `return_tilt`.
-        tilt0: `(2,)` the tilt to start from (None: zero), with `depth_tilt`; the prior pulls
+        tilt0: `(terms,)` the tilt to start from (None: zero), with `depth_tilt`; the prior pulls
             toward zero.
-        return_tilt: return `(T, tilt (2,))` instead of `T` (with `depth_tilt`).
+        return_tilt: return `(T, tilt (terms,))` instead of `T` (with `depth_tilt`).
+        tilt_degree: 1 (the plane, `(cx, cy)`) or 2 (also `x^2`, `x y`, `y^2`: a log-depth
+            quadratic across the image; `tilt_basis`).
 
     Returns:
         `(4, 4)` the refined `T_src_tgt`; the initial one where an iteration gives a non-finite
@@ -174,7 +180,9 @@ def refine_level(target: ArrayLike, source: ArrayLike, depth: ArrayLike, T_src_t
     chex.assert_equal_shape([target, source])
     if jacobian not in ("autodiff", "analytic"):
         raise ValueError(f"jacobian={jacobian!r}: expected 'autodiff' or 'analytic'")
-    n = N_PARAMS + (N_TILT if depth_tilt is not None else 0)
+    if tilt_degree not in TILT_TERMS:
+        raise ValueError(f"tilt_degree={tilt_degree!r}: expected 1 or 2")
+    n = N_PARAMS + (TILT_TERMS[tilt_degree] if depth_tilt is not None else 0)
     free = jnp.ones(n, target.dtype)
     if not affine:
         free = free.at[6:].set(0.0)

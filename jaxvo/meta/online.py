@@ -390,7 +390,8 @@ def refine_outputs(window: dict, out: dict, a: AdaptConfig, *, which: jax.Array 
     T = jax.lax.stop_gradient(out["T_prev_cur"])
     refine = functools.partial(refine_pose, levels=a.refine_levels, iters=a.refine_iters,
                                translation=(bool(a.refine_lateral), True, True), jacobian=a.refine_jacobian,
-                               K=K, **({"depth_tilt": a.refine_tilt_prior} if a.refine_tilt else {}))
+                               K=K, **({"depth_tilt": a.refine_tilt_prior, "tilt_degree": a.refine_tilt_degree}
+                                        if a.refine_tilt else {}))
     pairs = (images[1:], images[:-1], depth[1:], T)
     if a.refine_far_weight > 0:
         pairs = (*pairs, far_weight(depth[1:], a.refine_far_weight))

@@ -245,7 +245,8 @@ def run_settings(cfg: Config, online: str) -> dict:
             "refine_mirror_pose": cfg.adapt.refine_mirror_pose if cfg.adapt.refine_levels else None,
             "refine_far_weight": cfg.adapt.refine_far_weight if cfg.adapt.refine_levels else None,
             "refine_tilt": cfg.adapt.refine_tilt if cfg.adapt.refine_levels else None,
-            "refine_tilt_prior": cfg.adapt.refine_tilt_prior if cfg.adapt.refine_levels and cfg.adapt.refine_tilt else None}
+            "refine_tilt_prior": cfg.adapt.refine_tilt_prior if cfg.adapt.refine_levels and cfg.adapt.refine_tilt else None,
+            "refine_tilt_degree": cfg.adapt.refine_tilt_degree if cfg.adapt.refine_levels and cfg.adapt.refine_tilt else None}
 
 
 def _matcher(cfg: Config):

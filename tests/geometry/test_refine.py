@@ -217,16 +217,18 @@ def test_far_weight_by_hand():
     np.testing.assert_allclose(far_weight(d, 1e-6), 1.0, rtol=1e-5)
 
 
-def test_analytic_jacobian_with_the_depth_tilt_is_jacfwds(analytic):
-    """`linearize` with the depth's tilt `(cx, cy)` (10 parameters) against `jax.jacfwd`."""
+@pytest.mark.parametrize("tilt", [(0.08, -0.05), (0.08, -0.05, 0.03, -0.02, 0.04)])
+def test_analytic_jacobian_with_the_depth_tilt_is_jacfwds(analytic, tilt):
+    """`linearize` with the depth's tilt, a plane `(cx, cy)` (10 parameters) or a quadratic (13),
+    against `jax.jacfwd`."""
     from jaxvo.geometry.refine import linearize, residuals
 
     target, source, depth, T, K = (jnp.asarray(x) for x in analytic)
     start = jnp.asarray(_perturbed(np.asarray(T), (0.3, -0.4, 0.2), (0.0, 0.02, -0.05)))
-    p = jnp.asarray([0.002, -0.003, 0.001, 0.0, 0.01, 0.02, 0.05, -0.01, 0.08, -0.05], jnp.float32)
+    p = jnp.asarray([0.002, -0.003, 0.001, 0.0, 0.01, 0.02, 0.05, -0.01, *tilt], jnp.float32)
     J, (r, _) = linearize(p, target, source, depth, start, K)
     J_ref = jax.jacfwd(lambda q: residuals(q, target, source, depth, start, K)[0])(p)
-    assert J.shape == (target.size, 10)
+    assert J.shape == (target.size, 8 + len(tilt))
     np.testing.assert_allclose(r, residuals(p, target, source, depth, start, K)[0], atol=1e-6)
     np.testing.assert_allclose(J, J_ref, atol=1e-5 * float(jnp.abs(J_ref).max()))
 
@@ -251,3 +253,23 @@ def test_depth_tilt_finds_a_tilted_depth_the_fixed_depth_turns_into_rotation(ana
     assert -0.16 < float(c[0]) < -0.14 and abs(float(c[1])) < 0.01, c  # the tilt undone
     stiff = jax.jit(functools.partial(refine_pose, **kw, depth_tilt=1e3))(target, source, tilted, start, K)
     np.testing.assert_allclose(np.asarray(stiff), np.asarray(_refine(target, source, tilted, start, K, **kw)), atol=1e-4)
+
+
+def test_quadratic_tilt_finds_a_curved_depth(analytic):
+    """`tilt_degree=2`: the depth given with a log-quadratic error across the image (too far at
+    both edges) is found, its `x^2` term to 10 %, and the pose comes back closer than with the
+    plane alone; the basis's quadratic terms have zero mean over the image."""
+    from jaxvo.geometry.refine import refine_level, tilt_basis
+
+    target, source, depth, T, K = analytic
+    basis = np.asarray(tilt_basis(*SIZE, terms=5))
+    np.testing.assert_allclose(basis[..., 2:].mean(axis=(0, 1)), 0.0, atol=2e-3)
+    curved = depth * np.exp(0.2 * basis[..., 2:3])
+    start = _perturbed(T, (0.2, -0.3, 0.1), (0.0, 0.02, -0.05))
+    kw = dict(iters=10, translation=(False, True, True), depth_tilt=1e-6, return_tilt=True)
+    T2, c = refine_level(target, source, curved, start, K, tilt_degree=2, **kw)
+    T1, _ = refine_level(target, source, curved, start, K, **kw)
+    assert c.shape == (5,) and -0.22 < float(c[2]) < -0.18, c
+    assert _errors(T2, T)[0] < 0.5 * _errors(T1, T)[0], (_errors(T2, T), _errors(T1, T))
+    with pytest.raises(ValueError, match="tilt_degree=3"):
+        refine_level(target, source, curved, start, K, tilt_degree=3, **kw)
