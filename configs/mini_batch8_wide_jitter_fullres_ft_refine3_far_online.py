@@ -1,5 +1,7 @@
-"""The `mini_batch8_wide_jitter_fullres_ft_refine3_far_online` config: the shipped model. Its
-three-level pose refinement (`configs/mini_batch8_wide_jitter_fullres_ft_refine3_online.py`)
+"""The `mini_batch8_wide_jitter_fullres_ft_refine3_far_online` config: the shipped model's
+refinement from early in the eleventh session until its depth tilt
+(`configs/mini_batch8_wide_jitter_fullres_ft_refine3_far_tilt_online.py`). Its three-level pose
+refinement (`configs/mini_batch8_wide_jitter_fullres_ft_refine3_online.py`)
 weighs each pixel's photometric residuals by the depth it holds, `(1 + c) d / (d + c median d)`
 with c = 3 (`adapt.refine_far_weight = 3`; jaxvo/meta/online.py `far_weight`; issue 12, tenth
 and eleventh sessions), so that the near pixels, whose flow the depth's errors move most, count

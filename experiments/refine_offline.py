@@ -4,16 +4,16 @@ seconds each instead of a run each (issue 12).
 
 The run is one without refinement that saved its depths (`jaxvo adapt ... --set
 adapt.refine_levels=0 --save-depth --out RUN`): its poses are the network's, and its depth of
-frame t is the one the online refinement holds fixed for the pair (t - 1, t). Each pair is
-refined with `jaxvo.geometry.refine.refine_pose` as `jaxvo.meta.online.refine_outputs` does (the
-lateral translation kept), its pixels weighted by `far_weight` with `--far C`; the result is
+frame t is the one the online refinement holds fixed for the pair (t - 1, t). The pairs go
+through `jaxvo.meta.online.refine_outputs`, the online step's own refinement, in chunks of
+frames, with the shipped model's `adapt` settings and any `--set adapt.KEY=VALUE`; the result is
 evaluated as `jaxvo adapt` evaluates (`jaxvo.eval.sequence.segment_lengths`, scale alignment).
 The depths come back from 16-bit PNGs (1/256 of a unit), so the poses agree with an online run
 of the same settings to that rounding, not bit for bit.
 
-    python experiments/refine_offline.py RUN SEQDIR GT [--levels 3] [--far 3] [--set KEY=VALUE ...] [--out EST.txt]
+    python experiments/refine_offline.py RUN SEQDIR GT [--set adapt.KEY=VALUE ...] [--out EST.txt]
 
-`--set` passes keywords to `refine_pose` (numbers or booleans, e.g. `--set iters=12`).
+e.g. `--set adapt.refine_tilt=False` (c = 3 alone), `--set adapt.refine_tilt_degree=2`.
 """
 
 from __future__ import annotations
@@ -24,15 +24,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-
-
-def _value(text: str):
-    if text in ("True", "False"):
-        return text == "True"
-    try:
-        return int(text)
-    except ValueError:
-        return float(text)
 
 
 def load_run(run: Path, seqdir: Path):
@@ -56,23 +47,19 @@ def load_run(run: Path, seqdir: Path):
     return rel, images, depth, K
 
 
-def refine_run(rel, images, depth, K, *, levels: int, far: float, chunk: int = 50, **kw) -> np.ndarray:
-    """`(T-1, 4, 4)` refined relative poses: pair j (frames j -> j + 1) with target j + 1."""
+def refine_run(rel, images, depth, K, adapt, *, chunk: int = 50) -> np.ndarray:
+    """`(T-1, 4, 4)` refined relative poses: pair j (frames j -> j + 1) with target j + 1, refined
+    by `refine_outputs` with `adapt` (an `AdaptConfig`), `chunk` pairs a call."""
     import jax
 
-    from jaxvo.geometry.refine import refine_pose
-    from jaxvo.meta.online import far_weight
+    from jaxvo.meta.online import refine_outputs
 
-    def one(target, source, d, T0):
-        w = far_weight(d, far) if far > 0 else None
-        return refine_pose(target, source, d, T0, K, levels=levels, weight=w,
-                           translation=(False, True, True), **kw)
-
-    f = jax.jit(jax.vmap(one))
+    f = jax.jit(lambda window, out: refine_outputs(window, out, adapt)["T_prev_cur"])
     out = []
     for i in range(0, len(rel), chunk):
-        j = np.arange(i, min(i + chunk, len(rel)))
-        out.append(np.asarray(f(images[j + 1], images[j], depth[j + 1], rel[j])))
+        j = np.arange(i, min(i + chunk, len(rel)) + 1)  # frames: the chunk's pairs and their targets
+        window = {"images": images[j][None], "K": K[None]}
+        out.append(np.asarray(f(window, {"T_prev_cur": rel[j[:-1]], "depth": depth[j, ..., 0]})))
     return np.concatenate(out)
 
 
@@ -81,26 +68,29 @@ def main() -> None:
     p.add_argument("run", type=Path)
     p.add_argument("seqdir", type=Path)
     p.add_argument("gt", type=Path)
-    p.add_argument("--levels", type=int, default=3)
-    p.add_argument("--far", type=float, default=3.0, help="adapt.refine_far_weight (0: off; default 3, shipped)")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="refine_pose keywords")
+    p.add_argument("--set", action="append", default=[], metavar="adapt.KEY=VALUE",
+                   help="override the shipped model's adapt.* settings (as jaxvo adapt --set)")
     p.add_argument("--out", type=Path, help="write the refined trajectory here (KITTI format)")
     a = p.parse_args()
 
+    from jaxvo.config import override
     from jaxvo.eval.report import evaluate
     from jaxvo.eval.sequence import segment_lengths
     from jaxvo.poses.files import read_kitti, write_kitti
     from jaxvo.poses.se3 import chain_relative
+    from jaxvo.run.demo import shipped_config
 
-    kw = {k: _value(v) for k, v in (s.split("=", 1) for s in a.set)}
+    adapt = override(shipped_config(), a.set).adapt
     t0 = time.perf_counter()
     rel, images, depth, K = load_run(a.run, a.seqdir)
-    est = chain_relative(refine_run(rel, images, depth, K, levels=a.levels, far=a.far, **kw))
+    est = chain_relative(refine_run(rel, images, depth, K, adapt))
     if a.out:
         write_kitti(a.out, est)
     gt = read_kitti(a.gt)
     r = evaluate(gt, est, fmt="kitti", align="scale", lengths=segment_lengths(gt))
-    print(json.dumps({"run": str(a.run), "levels": a.levels, "far": a.far, **kw, "t_err": round(r["t_err"], 3),
+    settings = {k: getattr(adapt, k) for k in ("refine_levels", "refine_far_weight", "refine_tilt",
+                                                  "refine_tilt_prior", "refine_tilt_degree")}
+    print(json.dumps({"run": str(a.run), **settings, "t_err": round(r["t_err"], 3),
                       "r_err": round(r["r_err"], 3), "s": round(time.perf_counter() - t0, 1)}))
 
 

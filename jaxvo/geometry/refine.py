@@ -29,11 +29,10 @@ from jaxvo.geometry import camera, sampling, se3, warp
 from jaxvo.geometry.intrinsics import scale_intrinsics
 
 N_PARAMS = 8  # six pose parameters, log gain and offset
-N_TILT = 2  # with `depth_tilt`: the target depth's log-slopes across and down the image
-TILT_TERMS = {1: 2, 2: 5}  # `tilt_degree`: the log-depth's terms, (x, y) and with (x^2, x y, y^2)
+TILT_TERMS = {1: 2, 2: 5}  # `depth_tilt`'s terms by `tilt_degree`: (x, y), and with (x^2, x y, y^2)
 
 
-def tilt_basis(height: int, width: int, dtype=jnp.float32, terms: int = N_TILT) -> jax.Array:
+def tilt_basis(height: int, width: int, dtype=jnp.float32, terms: int = TILT_TERMS[1]) -> jax.Array:
     """`(H, W, terms)` the image coordinates of each pixel centre in [-1, 1], x across and y
     down, and with `terms = 5` their products `(x^2 - 1/3, x y, y^2 - 1/3)` (zero mean over the
     image): `depth_tilt`'s log-depth is the basis times its parameters."""
@@ -58,7 +57,7 @@ def residuals(params: jax.Array, target: jax.Array, source: jax.Array, depth: ja
 
     Args:
         params: `(8,)` the pose increment `xi` (rad, network depth units), log gain, offset; or
-            `(10,)` with the depth's log-slopes `(cx, cy)` too (`refine_level(depth_tilt=...)`).
+            `(8 + terms,)` with the depth's tilt too (`refine_level(depth_tilt=...)`, `tilt_basis`).
         target: `(H, W, C)` target image `I_t`; source `(H, W, C)` `I_src`.
         depth: `(H, W, 1)` the target's depth; T0 `(4, 4)` the initial `T_src_tgt`; K `(3, 3)`.
     """
@@ -81,8 +80,8 @@ def linearize(params: jax.Array, target: jax.Array, source: jax.Array, depth: ja
         dr / dxi = e^a (I_u du/dP + I_v dv/dP) dP/dT dT/dxi,   dr / da = e^a I_s(u, v),   dr / db = 1,
 
     `du/dP = (K_0 - u K_2) / (K P)_z` (rows of K), `dP_i / dT_ij = X_j`, and `dT/dxi` (12 x 6)
-    by `jax.jacfwd` of the 4x4 map alone. With the depth's tilt (`params` `(10,)`, the depth
-    `D exp(cx x + cy y)`), `dP / d log D = R X` and `dr / dc = (dr / d log D) (x, y)`. Returns
+    by `jax.jacfwd` of the 4x4 map alone. With the depth's tilt (`params` `(8 + terms,)`, the
+    depth `D exp(basis @ c)`), `dP / d log D = R X` and `dr / dc = (dr / d log D) basis`. Returns
     `(J, (r, valid))` as `jacfwd(..., has_aux)`, `J` `(H * W * C, len(params))`.
     """
     xi = params[:6]
