@@ -28,6 +28,7 @@ BAD = [
     ("adapt.refine_depth_flip=True", "adapt.refine_depth_flip=True: expected False with adapt.refine_levels=0"),
     ("adapt.refine_mirror_pose=True", "adapt.refine_mirror_pose=True: expected False without adapt.refine_depth_flip"),
     ("adapt.refine_far_weight=-1", "adapt.refine_far_weight=-1.0: expected a weight >= 0 (0: off)"),
+    ("adapt.refine_lateral_zero=True", "adapt.refine_lateral_zero=True: expected False with adapt.refine_levels=0"),
     ("adapt.refine_tilt_prior=-1", "adapt.refine_tilt_prior=-1.0: expected a weight >= 0"),
     ("adapt.refine_tilt_degree=3", "adapt.refine_tilt_degree=3: expected 1 (a plane) or 2 (a quadratic)"),
     ("adapt.refine_prior_on=d_j", "adapt.refine_prior_on='d_j': expected one of 'all', 'd_i'"),

@@ -377,7 +377,8 @@ def refine_outputs(window: dict, out: dict, a: AdaptConfig, *, which: jax.Array 
     `jaxvo.geometry.refine`): pair j's target is frame j + 1 with the depth of the forward the
     poses came from, its source frame j, at the window's (the loss's) resolution; with
     `adapt.refine_far_weight` its residuals weighted by `far_weight` of that depth; with
-    `adapt.refine_tilt` that depth's tilt estimated with the pose (`refine_pose(depth_tilt=...)`).
+    `adapt.refine_tilt` that depth's tilt estimated with the pose (`refine_pose(depth_tilt=...)`);
+    with `adapt.refine_lateral_zero` from the poses with their lateral translation set to zero.
 
     `which` `(N - 1,)` bool (traced): the pairs to refine, the others left as they are; the
     pairs then go through one `lax.scan` whose body refines its pair or passes it
@@ -388,6 +389,8 @@ def refine_outputs(window: dict, out: dict, a: AdaptConfig, *, which: jax.Array 
     images, K = window["images"][0], window["K"][0]
     depth = out["depth"][..., None]
     T = jax.lax.stop_gradient(out["T_prev_cur"])
+    if a.refine_lateral_zero:  # the vehicle's motion model: no sideways step
+        T = T.at[..., 0, 3].set(0.0)
     refine = functools.partial(refine_pose, levels=a.refine_levels, iters=a.refine_iters,
                                translation=(bool(a.refine_lateral), True, True), jacobian=a.refine_jacobian,
                                K=K, **({"depth_tilt": a.refine_tilt_prior, "tilt_degree": a.refine_tilt_degree}

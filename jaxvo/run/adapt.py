@@ -238,6 +238,7 @@ def run_settings(cfg: Config, online: str) -> dict:
             "gate": cfg.adapt.gate if rule.two_windows else None, "refine_levels": cfg.adapt.refine_levels,
             "refine_iters": cfg.adapt.refine_iters if cfg.adapt.refine_levels else None,
             "refine_lateral": cfg.adapt.refine_lateral if cfg.adapt.refine_levels else None,
+            "refine_lateral_zero": cfg.adapt.refine_lateral_zero if cfg.adapt.refine_levels else None,
             "refine_distill": cfg.adapt.refine_distill if cfg.adapt.refine_levels else None,
             "refine_warp": cfg.adapt.refine_warp if cfg.adapt.refine_levels else None,
             "refine_prior_on": cfg.adapt.refine_prior_on if cfg.adapt.refine_levels else None,

@@ -495,6 +495,28 @@ def test_refine_outputs_refines_the_chosen_pairs_and_passes_the_others(world):
     np.testing.assert_allclose(newest[-1], every[-1], atol=1e-6)
 
 
+def test_the_vehicle_motion_model_starts_and_holds_the_refinement_at_zero_lateral_translation(world):
+    """`adapt.refine_lateral_zero`: the refinement starts from the network's poses with their
+    lateral translation (camera x) set to zero and, with `refine_lateral` off, writes them with
+    it zero; the other components are refined as without it, from the same start."""
+    from jaxvo.meta.online import refine_outputs
+
+    base = config.override(CFG, ["adapt.refine_levels=1", "adapt.refine_iters=3"]).adapt
+    zero = dataclasses.replace(base, refine_lateral_zero=True)
+    w = _window(world.seq, 0)
+    p = N - 1
+    rng = np.random.default_rng(2)
+    T = jnp.asarray(np.tile(np.eye(4), (p, 1, 1)), jnp.float32).at[:, 2, 3].set(-0.1)
+    depth = jnp.asarray(rng.uniform(4.0, 9.0, (N, CFG.model.height, CFG.model.width)), jnp.float32)
+    sideways = {"T_prev_cur": T.at[:, 0, 3].set(0.05), "depth": depth}
+    got = np.asarray(refine_outputs(w, sideways, zero)["T_prev_cur"])
+    want = np.asarray(refine_outputs(w, {"T_prev_cur": T, "depth": depth}, base)["T_prev_cur"])
+    kept = np.asarray(refine_outputs(w, sideways, base)["T_prev_cur"])
+    np.testing.assert_array_equal(got[:, 0, 3], 0.0)
+    np.testing.assert_allclose(got, want, atol=1e-6)
+    np.testing.assert_allclose(kept[:, 0, 3], 0.05, atol=1e-6)  # without it, the network's is held
+
+
 def test_refined_poses_feed_back_as_the_next_windows_prior(world, steps):
     """`adapt.refine_distill` / `adapt.refine_warp`: after each window the state keeps that
     window's refined poses (the newest pair refined now, the older ones when they were newest);
