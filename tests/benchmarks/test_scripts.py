@@ -164,3 +164,21 @@ def test_refine_compile_prints_one_row_per_spelling(tmp_path):
         assert r["bench"] == "refine_compile" and r["stride"] == 1 and r["levels"] == 1
         assert r["xla_compile_s"] > 0 and r["first_ms"] > 0 and r["later_ms"] > 0 and r["jax"] and r["machine"]
     assert len((tmp_path / "r.jsonl").read_text().splitlines()) == 2
+
+
+def test_parallel_compile_prints_one_row_per_way(tmp_path):
+    """benchmarks/parallel_compile.py: the online meta step and its refinement compiled as two
+    programs in turn and at once (`full`, the one program, is `jaxvo adapt`'s), each in a fresh
+    process, with their seconds and the CPU used."""
+    path = tmp_path / "refine.py"
+    path.write_text(MICRO.replace(
+        "    return dataclasses.replace(t, name=\"micro\",",
+        "    t = dataclasses.replace(t, adapt=dataclasses.replace(t.adapt, refine_levels=1, refine_iters=2, stride=1))\n"
+        "    return dataclasses.replace(t, name=\"micro\","))
+    rows = _load("parallel_compile").main(["--config", str(path), "--ways", "seq,par", "--out", str(tmp_path / "r.jsonl")])
+    assert [r["way"] for r in rows] == ["seq", "par"]
+    assert all(r["step_s"] > 0 and r["refine_s"] > 0 for r in rows)
+    for r in rows:
+        assert r["bench"] == "parallel_compile" and r["levels"] == 1 and r["wall_s"] > 0 and r["cpu_s"] > 0
+        assert r["jax"] and r["machine"]
+    assert len((tmp_path / "r.jsonl").read_text().splitlines()) == 2
