@@ -124,13 +124,14 @@ def sequence(args, size: tuple[int, int]):
 def run_one(args, base, size: tuple[int, int], n: int, mode: str) -> dict:
     """One `adapt_sequence` run -> its JSON row."""
     from jaxvo import config
-    from jaxvo.meta.online import make_step
+    from jaxvo.meta.online import for_sequence, make_step
     from jaxvo.run.adapt import adapt_sequence
 
     cfg0, graphdef, params, stats, init = base
     cfg = shaped(cfg0, size, n, args.stride)
     online, first_order = MODES[mode]
     seq = sequence(args, size)
+    cfg = for_sequence(cfg, seq.kind)
     step = make_step(graphdef, cfg, online=online, first_order=first_order)
     rss = []
 

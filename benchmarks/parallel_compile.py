@@ -46,7 +46,7 @@ def measure(way: str, ckpt: str | None, config_path: str | None = None) -> dict:
 
     from jaxvo import config, model_io
     from jaxvo.config import override
-    from jaxvo.meta.online import init_online_state, make_step, refine_outputs
+    from jaxvo.meta.online import for_sequence, init_online_state, make_step, refine_outputs
     from jaxvo.run.demo import shipped_model
 
     if config_path:
@@ -57,12 +57,13 @@ def measure(way: str, ckpt: str | None, config_path: str | None = None) -> dict:
     else:
         pre = model_io.load(ckpt or shipped_model())
         cfg, graphdef, params, stats = pre.cfg, pre.graphdef, pre.params, pre.source_stats
+    cfg = for_sequence(cfg, "kitti")  # a driving sequence's step
     m = cfg.model
     if not cfg.adapt.refine_levels:
         raise SystemExit(f"parallel_compile: {cfg.name} has no refinement (adapt.refine_levels = 0)")
     first_order = cfg.meta.first_order
     plain = override(cfg, ["adapt.refine_levels=0", "adapt.refine_far_weight=0.0", "adapt.refine_tilt=False",
-                           "adapt.refine_lateral_zero=False"])
+                           "adapt.refine_lateral_zero=off"])
     state = init_online_state(params, stats, cfg, online="meta")
     window = {"images": jnp.zeros((1, m.window_len, m.height, m.width, 3), jnp.float32), "K": jnp.eye(3)[None]}
     p = m.window_len - 1

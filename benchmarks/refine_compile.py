@@ -59,13 +59,14 @@ def measure(spelling: str, ckpt: str | None, config_path: str | None, calls: int
     import numpy as np
 
     from jaxvo import config, model_io
-    from jaxvo.meta.online import refine_outputs
+    from jaxvo.meta.online import for_sequence, refine_outputs
     from jaxvo.run.demo import shipped_model
 
     if config_path:
         cfg = config.load_config(config_path)
     else:
         cfg = model_io.load(ckpt or shipped_model()).cfg
+    cfg = for_sequence(cfg, "kitti")  # a driving sequence's refinement
     m, a = cfg.model, cfg.adapt
     stride = config.adapt_stride(cfg)
     p = m.window_len - 1

@@ -13,7 +13,9 @@ of the same settings to that rounding, not bit for bit.
 
     python experiments/refine_offline.py RUN SEQDIR GT [--set adapt.KEY=VALUE ...] [--out EST.txt]
 
-e.g. `--set adapt.refine_tilt=False` (c = 3 alone), `--set adapt.refine_tilt_degree=2`.
+e.g. `--set adapt.refine_tilt=False` (c = 3 alone), `--set adapt.refine_tilt_degree=1` (the plane),
+`--set adapt.refine_lateral_zero=on` (the vehicle's motion model; the shipped "kitti" is "on" here:
+the sequences are KITTI-layout).
 """
 
 from __future__ import annotations
@@ -80,7 +82,9 @@ def main() -> None:
     from jaxvo.poses.se3 import chain_relative
     from jaxvo.run.demo import shipped_config
 
-    adapt = override(shipped_config(), a.set).adapt
+    from jaxvo.meta.online import for_sequence
+
+    adapt = for_sequence(override(shipped_config(), a.set), "kitti").adapt
     t0 = time.perf_counter()
     rel, images, depth, K = load_run(a.run, a.seqdir)
     est = chain_relative(refine_run(rel, images, depth, K, adapt))
@@ -89,7 +93,7 @@ def main() -> None:
     gt = read_kitti(a.gt)
     r = evaluate(gt, est, fmt="kitti", align="scale", lengths=segment_lengths(gt))
     settings = {k: getattr(adapt, k) for k in ("refine_levels", "refine_far_weight", "refine_tilt",
-                                                  "refine_tilt_prior", "refine_tilt_degree")}
+                                                  "refine_tilt_prior", "refine_tilt_degree", "refine_lateral_zero")}
     print(json.dumps({"run": str(a.run), **settings, "t_err": round(r["t_err"], 3),
                       "r_err": round(r["r_err"], 3), "s": round(time.perf_counter() - t0, 1)}))
 

@@ -19,7 +19,7 @@ rel they show), and the frozen and naive online rows of c = 3 from
 `frozen|naive_far_weight3_town_<preset>_<id>_metrics.json` (`jaxvo adapt --online none|naive` of the
 shipped file).
 Prints one markdown table and the counts against the targets for each refined meta online row.
-With `--shipped`: issue 12's table for the shipped model alone (c = 3 and the depth tilt), one per sequence, with its
+With `--shipped`: issue 12's table for the shipped model alone (`SHIPPED`), one per sequence, with its
 segment lengths, the classical rows and the depth's abs rel, and the indoor sequence.
 
     python experiments/refine_table.py [--shipped]
@@ -38,10 +38,18 @@ REF3 = HERE / "results" / "mini_batch8_wide_jitter_fullres_ft_refine3_online"
 WARP = HERE / "results" / "mini_batch8_wide_jitter_fullres_ft_refine3_warp_online"
 VARIANTS = HERE / "results" / "refine_variants"
 OFFLINE = HERE / "results" / "refine_offline" / "tilt.json"  # experiments/refine_offline.py on saved depths
-TILT = "c = 3, tilt 1e-6"  # the shipped refinement since the eleventh session
-OFFLINE_ROWS = {"frozen": "frozen + refinement, 3 levels, c = 3, depth tilt",
-                "naive": "naive online + refinement, 3 levels, c = 3, depth tilt",
-                "meta": "meta online + refinement, 3 levels, c = 3, depth tilt"}
+# `OFFLINE`'s rows shown, each as its modes' labels; `SHIPPED` is the shipped refinement's
+# (the plane tilt in the eleventh session; since the twelfth the quadratic with the vehicle's
+# motion model, `adapt.refine_lateral_zero`), in `--shipped`.
+OFFLINE_SETS = {"c = 3, tilt 1e-6": "c = 3, depth tilt", "c = 3, quadratic tilt 1e-6": "c = 3, quadratic tilt",
+                "c = 3, quadratic tilt 1e-6, lateral zero": "c = 3, quadratic tilt, lateral zero"}
+SHIPPED = "c = 3, quadratic tilt 1e-6, lateral zero"
+# the shipped refinement's indoor files, refine_variants/<mode>_<INDOOR>_room_fr2desk_00_metrics.json
+# (a TUM sequence: the vehicle's motion model is off there, so the quadratic tilt's runs)
+INDOOR = "quad"
+MODE_LABELS = {"frozen": "frozen", "naive": "naive online", "meta": "meta online"}
+OFFLINE_ROWS = {(key, mode): f"{MODE_LABELS[mode]} + refinement, 3 levels, {suffix}"
+                for key, suffix in OFFLINE_SETS.items() for mode in MODE_LABELS}
 FED = "meta online + refinement, 3 levels, fed back to D_i"
 VARIANTS_ROWS = {"depth_flip": "meta online + refinement, 3 levels, mirrored depth",
                  "mirror_pose": "meta online + refinement, 3 levels, mirrored depth and pose",
@@ -101,11 +109,11 @@ def main() -> None:
                         d = json.loads(m.read_text())
                         rows.setdefault(label, {})[name] = (d["t_err"], d["r_err"],
                                                             unrefined[2] if unrefined else float("nan"))
-            offline = json.loads(OFFLINE.read_text())["rows"].get(TILT, {}) if OFFLINE.exists() else {}
-            for mode, label in OFFLINE_ROWS.items():
-                unrefined = rows.get({"frozen": "frozen", "naive": "naive online", "meta": "meta online"}[mode], {}).get(name)
-                if name in offline.get(mode, {}):
-                    d = offline[mode][name]
+            offline = json.loads(OFFLINE.read_text())["rows"] if OFFLINE.exists() else {}
+            for (key, mode), label in OFFLINE_ROWS.items():
+                unrefined = rows.get(MODE_LABELS[mode], {}).get(name)
+                if name in offline.get(key, {}).get(mode, {}):
+                    d = offline[key][mode][name]
                     rows.setdefault(label, {})[name] = (d["t_err"], d["r_err"], unrefined[2] if unrefined else float("nan"))
             m = REF / f"frozen_refine_town_{p}_{seq}_metrics.json"
             if m.exists():
@@ -132,8 +140,8 @@ def main() -> None:
                            *((label.removeprefix("meta online + refinement"),
                               FROZEN_VARIANTS[tag].removeprefix("frozen + refinement") if tag in FROZEN_VARIANTS else ", 3 levels")
                              for tag, label in VARIANTS_ROWS.items()),
-                           (OFFLINE_ROWS["meta"].removeprefix("meta online + refinement"),
-                            OFFLINE_ROWS["frozen"].removeprefix("frozen + refinement"))):
+                           *((OFFLINE_ROWS[key, "meta"].removeprefix("meta online + refinement"),
+                              OFFLINE_ROWS[key, "frozen"].removeprefix("frozen + refinement")) for key in OFFLINE_SETS)):
         _counts(rows, names, suffix, frozen)
 
 
@@ -169,9 +177,9 @@ SHIPPED_ROWS = (("learned, frozen", "frozen", "learned, frozen"),
 
 def shipped() -> None:
     """Issue 12's table per sequence for the shipped model (module doc, `--shipped`): the driving
-    rows from `OFFLINE` (`TILT`), the indoor ones from `refine_variants/<mode>_tilt_room_fr2desk_00_metrics.json`."""
+    rows from `OFFLINE` (`SHIPPED`), the indoor ones from `refine_variants/<mode>_<INDOOR>_room_fr2desk_00_metrics.json`."""
     indoor = _summary(BASE / "vo_quality.json").get
-    offline = json.loads(OFFLINE.read_text())["rows"][TILT]
+    offline = json.loads(OFFLINE.read_text())["rows"][SHIPPED]
     for seq in SEQS:
         base = _summary(BASE / ("vo_quality.json" if seq == "09" else f"vo_quality_seq{seq}.json"))
         for p in PRESETS:
@@ -199,7 +207,7 @@ def shipped() -> None:
         t = indoor(label)["room_fr2desk/00"]
         print(f"| {label} | {t['rpe_trans_rmse']['mean']:.4f} | {t['ate_rmse']['mean']:.3f} | n/a |")
     for label, mode, depth_of in SHIPPED_ROWS:
-        m = VARIANTS / f"{mode}_tilt_room_fr2desk_00_metrics.json"
+        m = VARIANTS / f"{mode}_{INDOOR}_room_fr2desk_00_metrics.json"
         if m.exists():
             d = json.loads(m.read_text())
             depth = indoor(depth_of)["room_fr2desk/00"]["abs_rel"]["mean"]

@@ -201,14 +201,17 @@ class AdaptConfig:
     refine_levels: int = 0
     refine_iters: int = 8
     refine_lateral: bool = False
-    # The vehicle's motion model (not in the paper): the refinement starts from the network's
-    # pose with its lateral translation (camera x) set to zero, and holds it there unless
-    # `refine_lateral`. A camera on a car does not move sideways; in a turn its step bends by
-    # half the yaw, a lateral part of about 0.009 of the step per degree. Online adaptation
-    # trades yaw for lateral translation (jaxvo/pretrained/README.md), which a refinement that
-    # holds the network's lateral translation keeps. For driving sequences; a handheld camera
-    # (TUM) does move sideways. False: the network's lateral translation.
-    refine_lateral_zero: bool = False
+    # The vehicle's motion model (not in the paper): "on" starts the refinement from the
+    # network's pose with its lateral translation (camera x) set to zero, and its Gauss-Newton
+    # keeps its own lateral parameter there unless `refine_lateral` (what is left sideways is
+    # the refined rotation's coupling with the forward step, about 1 % of the step). A camera on a car does not move sideways; in a turn its step
+    # bends by half the yaw, a lateral part of about 0.009 of the step per degree. Online
+    # adaptation trades yaw for lateral translation (jaxvo/pretrained/README.md), which a
+    # refinement that holds the network's lateral translation keeps. A handheld camera (TUM)
+    # does move sideways. "kitti": "on" for KITTI-layout sequences (a car's), "off" for TUM
+    # sequences, image folders and videos (`jaxvo.meta.online.for_sequence`). "off": the
+    # network's lateral translation.
+    refine_lateral_zero: str = "off"
     # Feedback of the refined poses into the adaptation (needs refine_levels > 0): each pair's
     # refined pose becomes that pair's prior in the later windows that contain it (with stride
     # s, the first N - 1 - s pairs of a window and all of the meta rule's D_i), as
@@ -399,6 +402,7 @@ _CHOICES = {
     ("adapt", "gate"): GATES,
     ("adapt", "refine_prior_on"): ("all", "d_i"),
     ("adapt", "refine_jacobian"): ("autodiff", "analytic"),
+    ("adapt", "refine_lateral_zero"): ("off", "on", "kitti"),
 }
 
 
@@ -493,8 +497,8 @@ def validate(cfg: Config) -> Config:
          "False with adapt.refine_levels=0: it mirrors the refinement's depth")
     need(a.refine_far_weight >= 0, "adapt.refine_far_weight", a.refine_far_weight, "a weight >= 0 (0: off)")
     need(a.refine_tilt_prior >= 0, "adapt.refine_tilt_prior", a.refine_tilt_prior, "a weight >= 0")
-    need(a.refine_levels > 0 or not a.refine_lateral_zero, "adapt.refine_lateral_zero", a.refine_lateral_zero,
-         "False with adapt.refine_levels=0: it sets the refinement's start")
+    need(a.refine_levels > 0 or a.refine_lateral_zero == "off", "adapt.refine_lateral_zero", a.refine_lateral_zero,
+         "'off' with adapt.refine_levels=0: it sets the refinement's start")
     need(a.refine_tilt_degree in (1, 2), "adapt.refine_tilt_degree", a.refine_tilt_degree, "1 (a plane) or 2 (a quadratic)")
     need(a.refine_depth_flip or not a.refine_mirror_pose, "adapt.refine_mirror_pose", a.refine_mirror_pose,
          "False without adapt.refine_depth_flip: the mirrored pose comes from the same forward")

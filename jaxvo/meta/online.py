@@ -189,6 +189,9 @@ def init_online_state(params, source_stats: dict, cfg: Config, *, online: str) -
         the OnlineState.
     """
     check_mode(cfg, online)
+    if cfg.adapt.refine_levels and cfg.adapt.refine_lateral_zero == "kitti":
+        raise ValueError("adapt.refine_lateral_zero='kitti' depends on the sequence: build the step for "
+                         "jaxvo.meta.online.for_sequence(cfg, kind)")
     cfg = run_time_config(cfg)
     rule = RULES[online]
     opt_state = online_optimizer(cfg).init(_flat(params)) if rule.learns else ()
@@ -378,7 +381,8 @@ def refine_outputs(window: dict, out: dict, a: AdaptConfig, *, which: jax.Array 
     poses came from, its source frame j, at the window's (the loss's) resolution; with
     `adapt.refine_far_weight` its residuals weighted by `far_weight` of that depth; with
     `adapt.refine_tilt` that depth's tilt estimated with the pose (`refine_pose(depth_tilt=...)`);
-    with `adapt.refine_lateral_zero` from the poses with their lateral translation set to zero.
+    with `adapt.refine_lateral_zero = "on"` from the poses with their lateral translation set to
+    zero ("kitti" must have been resolved for the sequence: `for_sequence`).
 
     `which` `(N - 1,)` bool (traced): the pairs to refine, the others left as they are; the
     pairs then go through one `lax.scan` whose body refines its pair or passes it
@@ -389,7 +393,10 @@ def refine_outputs(window: dict, out: dict, a: AdaptConfig, *, which: jax.Array 
     images, K = window["images"][0], window["K"][0]
     depth = out["depth"][..., None]
     T = jax.lax.stop_gradient(out["T_prev_cur"])
-    if a.refine_lateral_zero:  # the vehicle's motion model: no sideways step
+    if a.refine_lateral_zero == "kitti":
+        raise ValueError("adapt.refine_lateral_zero='kitti' depends on the sequence: resolve it with "
+                         "jaxvo.meta.online.for_sequence(cfg, kind) first")
+    if a.refine_lateral_zero == "on":  # the vehicle's motion model: no sideways step
         T = T.at[..., 0, 3].set(0.0)
     refine = functools.partial(refine_pose, levels=a.refine_levels, iters=a.refine_iters,
                                translation=(bool(a.refine_lateral), True, True), jacobian=a.refine_jacobian,
@@ -460,6 +467,15 @@ def _refining(step: Callable, a: AdaptConfig, pairs: int | None, stride: int, fe
     return refined
 
 
+def for_sequence(cfg: Config, kind: str) -> Config:
+    """`cfg` for a sequence of `kind` (`Sequence.kind`: "kitti", "tum", "folder", "video"): its
+    `adapt.refine_lateral_zero = "kitti"` resolved to "on" for a KITTI-layout sequence (a car's
+    camera) and "off" for the others; any other config unchanged."""
+    if cfg.adapt.refine_lateral_zero != "kitti":
+        return cfg
+    return dataclasses.replace(cfg, adapt=dataclasses.replace(cfg.adapt, refine_lateral_zero="on" if kind == "kitti" else "off"))
+
+
 def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) -> Callable:
     """The jitted online step of one mode: `step(state, window) -> (state, outputs)`.
 
@@ -480,6 +496,9 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
         tracing.
     """
     check_mode(cfg, online)
+    if cfg.adapt.refine_levels and cfg.adapt.refine_lateral_zero == "kitti":
+        raise ValueError("adapt.refine_lateral_zero='kitti' depends on the sequence: build the step for "
+                         "jaxvo.meta.online.for_sequence(cfg, kind)")
     cfg = run_time_config(cfg)
     rule = RULES[online]
     task = Task.bind(graphdef, cfg, beta=feature_beta(cfg), carry_index=adapt_stride(cfg) - 1)

@@ -21,7 +21,7 @@ import jax
 import numpy as np
 
 from jaxvo.config import Config, adapt_stride
-from jaxvo.meta.online import RULES, check_mode, feature_beta, init_online_state, make_step, run_time_config
+from jaxvo.meta.online import RULES, check_mode, feature_beta, for_sequence, init_online_state, make_step, run_time_config
 from jaxvo.runtime import peak_rss_mb
 
 
@@ -49,7 +49,8 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
 
     Args:
         seq: a `jaxvo.data.Sequence` (at least `cfg.model.window_len` frames).
-        cfg: configuration; `cfg.adapt` gives mode, learning rate and stride.
+        cfg: configuration; `cfg.adapt` gives mode, learning rate and stride (resolved for the
+            sequence's kind: `jaxvo.meta.online.for_sequence`).
         graphdef, params, source_stats: the pretrained model (`F_s` for feature alignment).
         online: 'none', 'naive' or 'meta' (default `cfg.adapt.online`).
         first_order: meta only: first-order meta-gradient (default `cfg.meta.first_order`).
@@ -92,6 +93,7 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
 
     online = cfg.adapt.online if online is None else online
     first_order = cfg.meta.first_order if first_order is None else bool(first_order)
+    cfg = for_sequence(cfg, seq.kind)  # `step`, when given, must be built for this config
     check_mode(cfg, online)
     n, stride = cfg.model.window_len, adapt_stride(cfg)
     size = (cfg.model.height, cfg.model.width)

@@ -131,7 +131,9 @@ def run_rows(rows: Sequence[Row], targets: Sequence[Target], seeds: Sequence[int
                     if row.online != CLASSICAL:
                         learned = learned or _learned(row, seed, missing_ok=True)
                         if learned:  # a run whose model is gone has nothing to be checked against
-                            _check_settings(done, m, learned[1], row.online)
+                            from jaxvo.meta.online import for_sequence
+
+                            _check_settings(done, m, for_sequence(learned[1], m.get("kind", "kitti")), row.online)
                 elif not run_missing:
                     continue
                 elif row.online == CLASSICAL:
@@ -140,6 +142,9 @@ def run_rows(rows: Sequence[Row], targets: Sequence[Target], seeds: Sequence[int
                 else:
                     learned = learned or _learned(row, seed)
                     pre, cfg, first_order = learned
+                    from jaxvo.meta.online import for_sequence
+
+                    cfg = for_sequence(cfg, seqs[target].kind)  # the step and the record are the sequence's
                     log(f"[{len(records) + 1}/{total}] {row.label}, seed {seed}, {target.name}")
                     step = steps.get(pre.graphdef, cfg, row.online, first_order)
                     m = _run_learned(row, seed, seqs[target], cfg, pre, first_order, run_dir, step, progress)

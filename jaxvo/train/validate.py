@@ -44,9 +44,9 @@ class Validator:
     """
 
     def __init__(self, cfg: Config, graphdef, seq, out_dir):
-        from jaxvo.meta.online import make_step
+        from jaxvo.meta.online import for_sequence, make_step
 
-        self.cfg = dataclasses.replace(cfg, adapt=dataclasses.replace(cfg.adapt, online="none"))
+        self.cfg = for_sequence(dataclasses.replace(cfg, adapt=dataclasses.replace(cfg.adapt, online="none")), seq.kind)
         self.graphdef, self.seq, self.out_dir = graphdef, seq, Path(out_dir)
         self.step = make_step(graphdef, self.cfg, online="none")
         if not seq.has_depth:

@@ -496,13 +496,13 @@ def test_refine_outputs_refines_the_chosen_pairs_and_passes_the_others(world):
 
 
 def test_the_vehicle_motion_model_starts_and_holds_the_refinement_at_zero_lateral_translation(world):
-    """`adapt.refine_lateral_zero`: the refinement starts from the network's poses with their
-    lateral translation (camera x) set to zero and, with `refine_lateral` off, writes them with
-    it zero; the other components are refined as without it, from the same start."""
+    """`adapt.refine_lateral_zero = "on"`: the refinement starts from the network's poses with
+    their lateral translation (camera x) set to zero and, with `refine_lateral` off, writes them
+    with it zero; the other components are refined as without it, from the same start."""
     from jaxvo.meta.online import refine_outputs
 
     base = config.override(CFG, ["adapt.refine_levels=1", "adapt.refine_iters=3"]).adapt
-    zero = dataclasses.replace(base, refine_lateral_zero=True)
+    zero = dataclasses.replace(base, refine_lateral_zero="on")
     w = _window(world.seq, 0)
     p = N - 1
     rng = np.random.default_rng(2)
@@ -515,6 +515,30 @@ def test_the_vehicle_motion_model_starts_and_holds_the_refinement_at_zero_latera
     np.testing.assert_array_equal(got[:, 0, 3], 0.0)
     np.testing.assert_allclose(got, want, atol=1e-6)
     np.testing.assert_allclose(kept[:, 0, 3], 0.05, atol=1e-6)  # without it, the network's is held
+
+
+def test_the_vehicle_motion_model_of_kitti_layout_sequences_is_resolved_per_sequence(world, tmp_path):
+    """`adapt.refine_lateral_zero = "kitti"` is "on" for a KITTI-layout sequence and "off" for
+    the others (`for_sequence`); a step cannot be built before it is resolved, and
+    `adapt_sequence` resolves it, recording what it ran, and writes steps without a sideways part."""
+    from jaxvo.meta.online import for_sequence
+
+    cfg = config.override(CFG, ["adapt.refine_levels=1", "adapt.refine_iters=2", "adapt.refine_lateral_zero=kitti"])
+    assert for_sequence(cfg, "kitti").adapt.refine_lateral_zero == "on"
+    assert {for_sequence(cfg, k).adapt.refine_lateral_zero for k in ("tum", "folder", "video")} == {"off"}
+    plain = config.override(CFG, ["adapt.refine_levels=1"])
+    assert for_sequence(plain, "kitti") is plain
+    with pytest.raises(ValueError, match="refine_lateral_zero='kitti' depends on the sequence"):
+        make_step(world.graphdef, cfg, online="none")
+    m = adapt_sequence(world.seq, cfg, world.graphdef, world.params, world.stats, online="none", out_dir=tmp_path,
+                       progress=False)
+    assert world.seq.kind == "kitti" and m["refine_lateral_zero"] == "on"
+    rel = np.asarray(read_kitti(tmp_path / "poses_kitti.txt"))
+    rel = np.linalg.inv(rel[:-1]) @ rel[1:]
+    # The refinement holds its own lateral parameter at zero; what is left is its rotation's and
+    # forward step's coupling through the start pose, a small part of the step.
+    step = np.linalg.norm(rel[:, :3, 3], axis=1)
+    assert np.all(np.abs(rel[:, 0, 3]) <= 0.05 * step + 1e-6), (rel[:, 0, 3], step)
 
 
 def test_refined_poses_feed_back_as_the_next_windows_prior(world, steps):
