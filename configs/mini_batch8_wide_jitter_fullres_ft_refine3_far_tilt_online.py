@@ -1,4 +1,6 @@
-"""The `mini_batch8_wide_jitter_fullres_ft_refine3_far_tilt_online` config: the shipped model. Its
+"""The `mini_batch8_wide_jitter_fullres_ft_refine3_far_tilt_online` config: the model shipped in
+the eleventh session (since the twelfth, its quadratic variant with the vehicle's motion model
+`configs/mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_online.py` is shipped). Its
 three-level pose refinement with the near pixels weighted down
 (`configs/mini_batch8_wide_jitter_fullres_ft_refine3_far_online.py`) also estimates the tilt of
 the depth it holds, `D exp(cx x + cy y)` across and down the image, with the pose
@@ -12,7 +14,8 @@ Its measurements are in jaxvo/pretrained/README.md ("The depth's tilt").
 
 Run:
     jaxvo adapt --seq 09 --data ~/.cache/jaxvo/synth/town_fog-seed0-64x192-n600-r1 \\
-        --ckpt pretrained:mini_batch8_wide_jitter_fullres_ft_refine3_far_tilt_online-town_sunny.npz --online meta
+        --ckpt pretrained:mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_online-town_sunny.npz --online meta \\
+        --set adapt.refine_tilt_degree=1 --set adapt.refine_lateral_zero=off
 """
 
 from pathlib import Path

@@ -1,8 +1,9 @@
 """The `mini_batch8_wide_jitter_fullres_ft_refine3_online` config: the fine-tuned model with each
 output pose refined by direct photometric alignment coarse to fine over three pyramid levels
 (`adapt.refine_levels = 3`: 16x48, 32x96, 64x192; issue 12). Shipped from the eighth session to
-the tenth; since the eleventh the shipped model is its variant with the near pixels weighted down
-and the depth's tilt estimated, `configs/mini_batch8_wide_jitter_fullres_ft_refine3_far_tilt_online.py`.
+the tenth; since the twelfth the shipped model is its variant with the near pixels weighted down,
+a quadratic log-depth correction estimated and the vehicle's motion model,
+`configs/mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_online.py`.
 
 At one level (`configs/mini_batch8_wide_jitter_fullres_ft_refine_online.py`) the refinement
 fixed the pitch and roll but left most of the yaw error on the turning sequences: on town_dusk

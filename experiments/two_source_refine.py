@@ -10,7 +10,7 @@ refinement that saved its depths, and the one-source three-level refinement of t
 (for the older pair's pose, so that the pairs are independent and vmapped):
 
     jaxvo adapt --seq 09 --data ~/.cache/jaxvo/synth/town_photo-seed0-64x192-n600-r1 \
-        --ckpt jaxvo/pretrained/mini_batch8_wide_jitter_fullres_ft_refine3_far_tilt_online-town_sunny.npz \
+        --ckpt jaxvo/pretrained/mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_online-town_sunny.npz \
         --online meta --set adapt.refine_levels=0 --save-depth --out RUN
     python experiments/two_source_refine.py RUN SEQDIR GT ONE_SOURCE.txt OUT.txt 86.68,173.36
 
