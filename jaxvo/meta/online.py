@@ -189,9 +189,6 @@ def init_online_state(params, source_stats: dict, cfg: Config, *, online: str) -
         the OnlineState.
     """
     check_mode(cfg, online)
-    if cfg.adapt.refine_levels and cfg.adapt.refine_lateral_zero == "kitti":
-        raise ValueError("adapt.refine_lateral_zero='kitti' depends on the sequence: build the step for "
-                         "jaxvo.meta.online.for_sequence(cfg, kind)")
     cfg = run_time_config(cfg)
     rule = RULES[online]
     opt_state = online_optimizer(cfg).init(_flat(params)) if rule.learns else ()

@@ -112,6 +112,8 @@ def run_rows(rows: Sequence[Row], targets: Sequence[Target], seeds: Sequence[int
         records `{label, seed, target, kind, online, first_order, fps, step_ms, compile_s, <headline
         metrics>, align, protocol, dir}`.
     """
+    from jaxvo.meta.online import for_sequence  # the vehicle's motion model is the sequence's
+
     out_dir = Path(out_dir)
     steps = _Steps()
     seqs = {t: t.open(progress=progress) for t in targets}
@@ -131,8 +133,6 @@ def run_rows(rows: Sequence[Row], targets: Sequence[Target], seeds: Sequence[int
                     if row.online != CLASSICAL:
                         learned = learned or _learned(row, seed, missing_ok=True)
                         if learned:  # a run whose model is gone has nothing to be checked against
-                            from jaxvo.meta.online import for_sequence
-
                             _check_settings(done, m, for_sequence(learned[1], m.get("kind", "kitti")), row.online)
                 elif not run_missing:
                     continue
@@ -142,8 +142,6 @@ def run_rows(rows: Sequence[Row], targets: Sequence[Target], seeds: Sequence[int
                 else:
                     learned = learned or _learned(row, seed)
                     pre, cfg, first_order = learned
-                    from jaxvo.meta.online import for_sequence
-
                     cfg = for_sequence(cfg, seqs[target].kind)  # the step and the record are the sequence's
                     log(f"[{len(records) + 1}/{total}] {row.label}, seed {seed}, {target.name}")
                     step = steps.get(pre.graphdef, cfg, row.online, first_order)
