@@ -88,6 +88,25 @@ def emit(row: dict, out: str | None) -> None:
             f.write(line + "\n")
 
 
+def fresh_rows(script: str, option: str, names: str, choices: tuple, extra: list[str], runs: int,
+               out: str | None) -> list[dict]:
+    """Measures each of `names` (comma-separated, each one of `choices`, given as `option`) `runs`
+    times, alternating, as `python script --one NAME *extra` in a fresh process with nothing
+    cached (`JAXVO_XLA_CACHE=off`); each child's last stdout line is its JSON row, emitted with
+    the machine and versions."""
+    rows = []
+    for _ in range(runs):
+        for name in [s.strip() for s in names.split(",") if s.strip()]:
+            if name not in choices:
+                raise SystemExit(f"{Path(script).stem}: {option}: unknown {name!r} (expected {', '.join(choices)})")
+            done = subprocess.run([sys.executable, script, "--one", name, *extra], capture_output=True, text=True,
+                                  check=True, env={**os.environ, "JAXVO_XLA_CACHE": "off"})
+            row = {**json.loads(done.stdout.strip().splitlines()[-1]), **machine()}
+            emit(row, out)
+            rows.append(row)
+    return rows
+
+
 # --- memory ------------------------------------------------------------------------------------
 
 def trim() -> None:

@@ -21,9 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import resource
-import subprocess
 import sys
 import threading
 import time
@@ -115,23 +113,10 @@ def main(argv=None) -> list[dict]:
         print(json.dumps(measure(args.one, args.ckpt, args.config)))
         return []
 
-    from meta_grad import emit
+    from meta_grad import fresh_rows
 
-    from jaxvo.runtime import machine
-
-    rows = []
-    for _ in range(args.runs):
-        for way in [s.strip() for s in args.ways.split(",") if s.strip()]:
-            if way not in WAYS:
-                raise SystemExit(f"parallel_compile: --ways: unknown {way!r} (expected {', '.join(WAYS)})")
-            cmd = [sys.executable, __file__, "--one", way] + (["--ckpt", args.ckpt] if args.ckpt else [])
-            cmd += ["--config", args.config] if args.config else []
-            done = subprocess.run(cmd, capture_output=True, text=True, check=True,
-                                  env={**os.environ, "JAXVO_XLA_CACHE": "off"})
-            row = {**json.loads(done.stdout.strip().splitlines()[-1]), **machine()}
-            emit(row, args.out)
-            rows.append(row)
-    return rows
+    extra = (["--ckpt", args.ckpt] if args.ckpt else []) + (["--config", args.config] if args.config else [])
+    return fresh_rows(__file__, "--ways", args.ways, WAYS, extra, args.runs, args.out)
 
 
 if __name__ == "__main__":

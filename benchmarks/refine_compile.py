@@ -22,8 +22,6 @@ from __future__ import annotations
 import argparse
 import functools
 import json
-import os
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -123,24 +121,11 @@ def main(argv=None) -> list[dict]:
         print(json.dumps(measure(args.one, args.ckpt, args.config, args.calls)))
         return []
 
-    from meta_grad import emit
+    from meta_grad import fresh_rows
 
-    from jaxvo.runtime import machine
-
-    rows = []
-    for _ in range(args.runs):
-        for spelling in [s.strip() for s in args.spellings.split(",") if s.strip()]:
-            if spelling not in SPELLINGS:
-                raise SystemExit(f"refine_compile: --spellings: unknown {spelling!r} (expected {', '.join(SPELLINGS)})")
-            cmd = [sys.executable, __file__, "--one", spelling, "--calls", str(args.calls)]
-            cmd += ["--ckpt", args.ckpt] if args.ckpt else []
-            cmd += ["--config", args.config] if args.config else []
-            done = subprocess.run(cmd, capture_output=True, text=True, check=True,
-                                  env={**os.environ, "JAXVO_XLA_CACHE": "off"})
-            row = {**json.loads(done.stdout.strip().splitlines()[-1]), **machine()}
-            emit(row, args.out)
-            rows.append(row)
-    return rows
+    extra = ["--calls", str(args.calls)] + (["--ckpt", args.ckpt] if args.ckpt else [])
+    extra += ["--config", args.config] if args.config else []
+    return fresh_rows(__file__, "--spellings", args.spellings, SPELLINGS, extra, args.runs, args.out)
 
 
 if __name__ == "__main__":

@@ -78,11 +78,10 @@ def main() -> None:
     from jaxvo.config import override
     from jaxvo.eval.report import evaluate
     from jaxvo.eval.sequence import segment_lengths
+    from jaxvo.meta.online import for_sequence
     from jaxvo.poses.files import read_kitti, write_kitti
     from jaxvo.poses.se3 import chain_relative
     from jaxvo.run.demo import shipped_config
-
-    from jaxvo.meta.online import for_sequence
 
     adapt = for_sequence(override(shipped_config(), a.set), "kitti").adapt
     t0 = time.perf_counter()

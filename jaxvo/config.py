@@ -204,11 +204,11 @@ class AdaptConfig:
     # The vehicle's motion model (not in the paper): "on" starts the refinement from the
     # network's pose with its lateral translation (camera x) set to zero, and its Gauss-Newton
     # keeps its own lateral parameter there unless `refine_lateral` (what is left sideways is
-    # the refined rotation's coupling with the forward step, about 1 % of the step). A camera on a car does not move sideways; in a turn its step
-    # bends by half the yaw, a lateral part of about 0.009 of the step per degree. Online
-    # adaptation trades yaw for lateral translation (jaxvo/pretrained/README.md), which a
-    # refinement that holds the network's lateral translation keeps. A handheld camera (TUM)
-    # does move sideways. "kitti": "on" for KITTI-layout sequences (a car's), "off" for TUM
+    # the refined rotation's coupling with the forward step, about 1 % of the step). A camera
+    # on a car does not move sideways; in a turn its step bends by half the yaw, a lateral part
+    # of about 0.009 of the step per degree. Online adaptation trades yaw for lateral
+    # translation (jaxvo/pretrained/README.md), which a refinement that holds the network's
+    # lateral translation keeps. A handheld camera (TUM) does move sideways. "kitti": "on" for KITTI-layout sequences (a car's), "off" for TUM
     # sequences, image folders and videos (`jaxvo.meta.online.for_sequence`). "off": the
     # network's lateral translation.
     refine_lateral_zero: str = "off"

@@ -390,9 +390,7 @@ def refine_outputs(window: dict, out: dict, a: AdaptConfig, *, which: jax.Array 
     images, K = window["images"][0], window["K"][0]
     depth = out["depth"][..., None]
     T = jax.lax.stop_gradient(out["T_prev_cur"])
-    if a.refine_lateral_zero == "kitti":
-        raise ValueError("adapt.refine_lateral_zero='kitti' depends on the sequence: resolve it with "
-                         "jaxvo.meta.online.for_sequence(cfg, kind) first")
+    _check_resolved(a)
     if a.refine_lateral_zero == "on":  # the vehicle's motion model: no sideways step
         T = T.at[..., 0, 3].set(0.0)
     refine = functools.partial(refine_pose, levels=a.refine_levels, iters=a.refine_iters,
@@ -464,6 +462,13 @@ def _refining(step: Callable, a: AdaptConfig, pairs: int | None, stride: int, fe
     return refined
 
 
+def _check_resolved(a: AdaptConfig) -> None:
+    """Refuses `adapt.refine_lateral_zero = "kitti"`, which only `for_sequence` can resolve."""
+    if a.refine_lateral_zero == "kitti":
+        raise ValueError("adapt.refine_lateral_zero='kitti' depends on the sequence: resolve it with "
+                         "jaxvo.meta.online.for_sequence(cfg, kind) first")
+
+
 def for_sequence(cfg: Config, kind: str) -> Config:
     """`cfg` for a sequence of `kind` (`Sequence.kind`: "kitti", "tum", "folder", "video"): its
     `adapt.refine_lateral_zero = "kitti"` resolved to "on" for a KITTI-layout sequence (a car's
@@ -493,9 +498,8 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
         tracing.
     """
     check_mode(cfg, online)
-    if cfg.adapt.refine_levels and cfg.adapt.refine_lateral_zero == "kitti":
-        raise ValueError("adapt.refine_lateral_zero='kitti' depends on the sequence: build the step for "
-                         "jaxvo.meta.online.for_sequence(cfg, kind)")
+    if cfg.adapt.refine_levels:
+        _check_resolved(cfg.adapt)
     cfg = run_time_config(cfg)
     rule = RULES[online]
     task = Task.bind(graphdef, cfg, beta=feature_beta(cfg), carry_index=adapt_stride(cfg) - 1)
