@@ -103,6 +103,12 @@ class LossConfig:
     # the network's pose, so that the depth and the mask learn under the refined pose.
     lambda_p: float = 0.0
     prior_warp: bool = False
+    # The vehicle's motion model in the view synthesis (not the paper's): every pair warps with
+    # the network's pose with its lateral translation (camera x) set to zero, so that the
+    # image's sideways motion in a turn can be explained by yaw only (a car does not step
+    # sideways; its step bends by half the yaw). The network's lateral output then gets no
+    # gradient. At run time `adapt.loss_lateral_zero` sets it per sequence.
+    lateral_zero: bool = False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -212,6 +218,12 @@ class AdaptConfig:
     # sequences, image folders and videos (`jaxvo.meta.online.for_sequence`). "off": the
     # network's lateral translation.
     refine_lateral_zero: str = "off"
+    # The same motion model in the adaptation's loss (`loss.lateral_zero` at run time; not in
+    # the paper): "on" warps every pair of the online updates with zero lateral translation, so
+    # that the updates learn yaw instead of a sideways step; "kitti" resolves as
+    # `refine_lateral_zero` does (on TUM sequences, folders and videos to "off" with
+    # `loss.lateral_zero` False); "off": the pretraining's `loss.lateral_zero`.
+    loss_lateral_zero: str = "off"
     # Feedback of the refined poses into the adaptation (needs refine_levels > 0): each pair's
     # refined pose becomes that pair's prior in the later windows that contain it (with stride
     # s, the first N - 1 - s pairs of a window and all of the meta rule's D_i), as
@@ -403,6 +415,7 @@ _CHOICES = {
     ("adapt", "refine_prior_on"): ("all", "d_i"),
     ("adapt", "refine_jacobian"): ("autodiff", "analytic"),
     ("adapt", "refine_lateral_zero"): ("off", "on", "kitti"),
+    ("adapt", "loss_lateral_zero"): ("off", "on", "kitti"),
 }
 
 

@@ -99,11 +99,11 @@ def run_time_config(cfg: Config) -> Config:
     online state, the step and the host's matcher (`jaxvo.run.adapt`) all read this one.
     """
     a, lo = cfg.adapt, cfg.loss
-    if a.lambda_e <= 0 and not feeds_back(cfg):
+    if a.lambda_e <= 0 and not feeds_back(cfg) and a.loss_lateral_zero != "on":
         return cfg
     return dataclasses.replace(cfg, loss=dataclasses.replace(
         lo, lambda_e=lo.lambda_e + a.lambda_e, lambda_p=lo.lambda_p + a.refine_distill,
-        prior_warp=lo.prior_warp or bool(a.refine_warp)))
+        prior_warp=lo.prior_warp or bool(a.refine_warp), lateral_zero=lo.lateral_zero or a.loss_lateral_zero == "on"))
 
 
 def feeds_back(cfg: Config) -> bool:
@@ -463,19 +463,27 @@ def _refining(step: Callable, a: AdaptConfig, pairs: int | None, stride: int, fe
 
 
 def _check_resolved(a: AdaptConfig) -> None:
-    """Refuses `adapt.refine_lateral_zero = "kitti"`, which only `for_sequence` can resolve."""
-    if a.refine_lateral_zero == "kitti":
-        raise ValueError("adapt.refine_lateral_zero='kitti' depends on the sequence: resolve it with "
-                         "jaxvo.meta.online.for_sequence(cfg, kind) first")
+    """Refuses `adapt.refine_lateral_zero` or `adapt.loss_lateral_zero` = "kitti", which only
+    `for_sequence` can resolve."""
+    for field in ("refine_lateral_zero", "loss_lateral_zero"):
+        if getattr(a, field) == "kitti":
+            raise ValueError(f"adapt.{field}='kitti' depends on the sequence: resolve it with "
+                             "jaxvo.meta.online.for_sequence(cfg, kind) first")
 
 
 def for_sequence(cfg: Config, kind: str) -> Config:
     """`cfg` for a sequence of `kind` (`Sequence.kind`: "kitti", "tum", "folder", "video"): its
-    `adapt.refine_lateral_zero = "kitti"` resolved to "on" for a KITTI-layout sequence (a car's
-    camera) and "off" for the others; any other config unchanged."""
-    if cfg.adapt.refine_lateral_zero != "kitti":
-        return cfg
-    return dataclasses.replace(cfg, adapt=dataclasses.replace(cfg.adapt, refine_lateral_zero="on" if kind == "kitti" else "off"))
+    vehicle's motion model resolved. `adapt.refine_lateral_zero = "kitti"` and
+    `adapt.loss_lateral_zero = "kitti"` become "on" for a KITTI-layout sequence (a car's camera)
+    and "off" for the others (the latter with `loss.lateral_zero` False: a handheld camera moves
+    sideways); any other config unchanged."""
+    a, car = cfg.adapt, kind == "kitti"
+    if a.refine_lateral_zero == "kitti":
+        cfg = dataclasses.replace(cfg, adapt=dataclasses.replace(cfg.adapt, refine_lateral_zero="on" if car else "off"))
+    if a.loss_lateral_zero == "kitti":
+        cfg = dataclasses.replace(cfg, adapt=dataclasses.replace(cfg.adapt, loss_lateral_zero="on" if car else "off"),
+                                  loss=cfg.loss if car else dataclasses.replace(cfg.loss, lateral_zero=False))
+    return cfg
 
 
 def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) -> Callable:
@@ -498,8 +506,7 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
         tracing.
     """
     check_mode(cfg, online)
-    if cfg.adapt.refine_levels:
-        _check_resolved(cfg.adapt)
+    _check_resolved(cfg.adapt)
     cfg = run_time_config(cfg)
     rule = RULES[online]
     task = Task.bind(graphdef, cfg, beta=feature_beta(cfg), carry_index=adapt_stride(cfg) - 1)

@@ -112,6 +112,8 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
         raise ValueError("loss.lambda_p > 0 or loss.prior_warp needs the window's 'pose_prior' and 'prior_known' "
                          "(online adaptation's adapt.refine_distill / adapt.refine_warp provide them)")
     T_src_tgt = T_net  # the pose of the view synthesis
+    if task.loss.lateral_zero:  # the vehicle's motion model: no sideways step
+        T_src_tgt = T_src_tgt.at[:, 0, 3].set(0.0)
     if task.loss.prior_warp:  # the known pairs warp with their prior, a constant
         known = _pairs(window["prior_known"])[:, None, None] > 0
         T_src_tgt = jnp.where(known, jax.lax.stop_gradient(_pairs(window["pose_prior"])), T_net)
