@@ -109,6 +109,15 @@ class LossConfig:
     # sideways; its step bends by half the yaw). The network's lateral output then gets no
     # gradient. At run time `adapt.loss_lateral_zero` sets it per sequence.
     lateral_zero: bool = False
+    # The depth's scale held in the view synthesis (not the paper's): each depth map enters the
+    # warp as `d g' / g`, g its geometric mean and g' the same held constant (`stop_gradient`),
+    # so the loss's gradient cannot move a depth map's overall scale, only its shape, and the
+    # translation must match the depth's scale instead. Monocular view synthesis is blind to a
+    # common scale of depth and translation: without it online adaptation lets the depth's scale
+    # follow PoseNet's speed prior (when the car slows, the adapted depth grows with the
+    # network's too-long step, and a refinement holding that depth keeps the step). At run time
+    # `adapt.hold_depth_scale` sets it.
+    hold_depth_scale: bool = False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -224,6 +233,11 @@ class AdaptConfig:
     # `refine_lateral_zero` does (on TUM sequences, folders and videos to "off" with
     # `loss.lateral_zero` False); "off": the pretraining's `loss.lateral_zero`.
     loss_lateral_zero: str = "off"
+    # The depth's scale held in the adaptation's view synthesis (`loss.hold_depth_scale` at run
+    # time; not in the paper): the online updates may change each depth map's shape but not its
+    # overall scale, so that the depth's scale does not follow PoseNet's speed prior. False: the
+    # pretraining's `loss.hold_depth_scale`.
+    hold_depth_scale: bool = False
     # Feedback of the refined poses into the adaptation (needs refine_levels > 0): each pair's
     # refined pose becomes that pair's prior in the later windows that contain it (with stride
     # s, the first N - 1 - s pairs of a window and all of the meta rule's D_i), as

@@ -95,15 +95,17 @@ def run_time_config(cfg: Config) -> Config:
 
     `loss.lambda_e` becomes `loss.lambda_e + adapt.lambda_e`; where the refined poses are fed
     back (`feeds_back`), `loss.lambda_p` gains `adapt.refine_distill` and `loss.prior_warp`
-    `adapt.refine_warp`; everything else is `cfg`. The
+    `adapt.refine_warp`; `adapt.loss_lateral_zero = "on"` sets `loss.lateral_zero` and
+    `adapt.hold_depth_scale` `loss.hold_depth_scale`; everything else is `cfg`. The
     online state, the step and the host's matcher (`jaxvo.run.adapt`) all read this one.
     """
     a, lo = cfg.adapt, cfg.loss
-    if a.lambda_e <= 0 and not feeds_back(cfg) and a.loss_lateral_zero != "on":
+    if a.lambda_e <= 0 and not feeds_back(cfg) and a.loss_lateral_zero != "on" and not a.hold_depth_scale:
         return cfg
     return dataclasses.replace(cfg, loss=dataclasses.replace(
         lo, lambda_e=lo.lambda_e + a.lambda_e, lambda_p=lo.lambda_p + a.refine_distill,
-        prior_warp=lo.prior_warp or bool(a.refine_warp), lateral_zero=lo.lateral_zero or a.loss_lateral_zero == "on"))
+        prior_warp=lo.prior_warp or bool(a.refine_warp), lateral_zero=lo.lateral_zero or a.loss_lateral_zero == "on",
+        hold_depth_scale=lo.hold_depth_scale or bool(a.hold_depth_scale)))
 
 
 def feeds_back(cfg: Config) -> bool:

@@ -118,8 +118,9 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
         known = _pairs(window["prior_known"])[:, None, None] > 0
         T_src_tgt = jnp.where(known, jax.lax.stop_gradient(_pairs(window["pose_prior"])), T_net)
 
+    depths = [_held_scale(d) for d in out["depth"]] if task.loss.hold_depth_scale else out["depth"]
     pyramid, warped_full = [], None
-    for s, depth in enumerate(out["depth"]):
+    for s, depth in enumerate(depths):
         hs, ws = depth.shape[2:4]
         img = images if s == 0 else jax.image.resize(images, (b, n, hs, ws, 3), "linear")
         Ks = jnp.repeat(scale_intrinsics(K, ws / w, hs / h), n - 1, axis=0)
@@ -143,7 +144,7 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
 
     if task.loss.min_reprojection:
         scales = [_both_neighbours(img, warped, valid, depth, disp, T_src_tgt, Ks)
-                  for (img, warped, valid, Ks), depth, disp in zip(pyramid, out["depth"], out["disp"])]
+                  for (img, warped, valid, Ks), depth, disp in zip(pyramid, depths, out["disp"])]
     else:
         scales = [
             ScaleTerms(_pairs(img[:, 1:]), warped, valid, mask, _pairs(disp[:, 1:]), source=_pairs(img[:, :-1]))
@@ -161,7 +162,7 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
     if task.loss.lambda_gc > 0:  # every scale's depths of each pair, through its predicted pose
         gc = jnp.mean(jnp.stack([
             depth_consistency_loss(_pairs(depth[:, 1:]), _pairs(depth[:, :-1]), T_src_tgt, Ks)
-            for (_, _, _, Ks), depth in zip(pyramid, out["depth"])]))
+            for (_, _, _, Ks), depth in zip(pyramid, depths)]))
         loss = loss + task.loss.lambda_gc * gc
         terms = {**terms, "depth_consistency": gc}
     if task.loss.lambda_p > 0:
@@ -171,6 +172,13 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
     aux = {"state": StreamState(stats, carry), "pose": out["pose"], "depth": out["depth"][0],
            "observed": observed, "terms": terms}
     return loss, aux
+
+
+def _held_scale(depth: jax.Array) -> jax.Array:
+    """`depth` `(B, N, H, W, 1)` with the gradient along each map's overall scale removed:
+    `d g' / g`, g the map's geometric mean and g' the same under `stop_gradient` (`loss.hold_depth_scale`)."""
+    g = jnp.exp(jnp.mean(jnp.log(depth), axis=(2, 3, 4), keepdims=True))
+    return depth * jax.lax.stop_gradient(g) / g
 
 
 # A pose vector under x -> -x: M T M, M = diag(-1, 1, 1). A tuple, so that importing this module
