@@ -42,7 +42,10 @@ OFFLINE = HERE / "results" / "refine_offline" / "tilt.json"  # experiments/refin
 # (the plane tilt in the eleventh session; since the twelfth the quadratic with the vehicle's
 # motion model, `adapt.refine_lateral_zero`), in `--shipped`.
 OFFLINE_SETS = {"c = 3, tilt 1e-6": "c = 3, depth tilt", "c = 3, quadratic tilt 1e-6": "c = 3, quadratic tilt",
-                "c = 3, quadratic tilt 1e-6, lateral zero": "c = 3, quadratic tilt, lateral zero"}
+                "c = 3, quadratic tilt 1e-6, lateral zero": "c = 3, quadratic tilt, lateral zero",
+                "c = 3, quadratic tilt 1e-6, lateral zero, loss lateral zero": "c = 3, quadratic tilt, lateral zero, loss lateral zero",
+                "c = 3, quadratic tilt 1e-6, lateral zero, loss lateral zero, depth scale held":
+                    "c = 3, quadratic tilt, lateral zero, loss lateral zero, depth scale held"}
 SHIPPED = "c = 3, quadratic tilt 1e-6, lateral zero"
 # the shipped refinement's indoor files, refine_variants/<mode>_<INDOOR>_room_fr2desk_00_metrics.json
 # (a TUM sequence: the vehicle's motion model is off there, so the quadratic tilt's runs)
