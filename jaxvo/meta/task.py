@@ -116,7 +116,7 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
         T_src_tgt = T_src_tgt.at[:, 0, 3].set(0.0)
     if task.loss.prior_warp:  # the known pairs warp with their prior, a constant
         known = _pairs(window["prior_known"])[:, None, None] > 0
-        T_src_tgt = jnp.where(known, jax.lax.stop_gradient(_pairs(window["pose_prior"])), T_net)
+        T_src_tgt = jnp.where(known, jax.lax.stop_gradient(_pairs(window["pose_prior"])), T_src_tgt)
 
     depths = [_held_scale(d) for d in out["depth"]] if task.loss.hold_depth_scale else out["depth"]
     pyramid, warped_full = [], None

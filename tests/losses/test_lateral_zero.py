@@ -52,6 +52,10 @@ def test_lateral_zero_warps_with_the_pose_without_its_sideways_step(net):
     np.testing.assert_allclose(got, want, rtol=1e-6)
     plain, _ = task_loss(params, state, window, _task(cfg, graphdef))
     assert abs(float(plain) - float(got)) > 1e-6
+    # with `loss.prior_warp`, the pairs whose prior is unknown still warp without the sideways step
+    unknown = {"pose_prior": T, "prior_known": jnp.zeros((1, p))}
+    both, _ = task_loss(params, state, {**window, **unknown}, _task(cfg, graphdef, lateral_zero=True, prior_warp=True))
+    np.testing.assert_allclose(both, got, rtol=1e-6)
     lateral, others = _lateral_grad(zero, params, state, window)
     assert lateral == 0.0 and others > 0
     assert _lateral_grad(_task(cfg, graphdef), params, state, window)[0] > 0
