@@ -480,12 +480,12 @@ def for_sequence(cfg: Config, kind: str) -> Config:
     and "off" for the others (the latter with `loss.lateral_zero` False: a handheld camera moves
     sideways); any other config unchanged."""
     a, car = cfg.adapt, kind == "kitti"
-    if a.refine_lateral_zero == "kitti":
-        cfg = dataclasses.replace(cfg, adapt=dataclasses.replace(cfg.adapt, refine_lateral_zero="on" if car else "off"))
-    if a.loss_lateral_zero == "kitti":
-        cfg = dataclasses.replace(cfg, adapt=dataclasses.replace(cfg.adapt, loss_lateral_zero="on" if car else "off"),
-                                  loss=cfg.loss if car else dataclasses.replace(cfg.loss, lateral_zero=False))
-    return cfg
+    fields = {f: "on" if car else "off" for f in ("refine_lateral_zero", "loss_lateral_zero") if getattr(a, f) == "kitti"}
+    if not fields:
+        return cfg
+    hand = "loss_lateral_zero" in fields and not car  # a handheld camera: no motion model in the loss either
+    return dataclasses.replace(cfg, adapt=dataclasses.replace(a, **fields),
+                               loss=dataclasses.replace(cfg.loss, lateral_zero=False) if hand else cfg.loss)
 
 
 def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) -> Callable:

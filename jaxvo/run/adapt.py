@@ -231,14 +231,14 @@ def run_settings(cfg: Config, online: str) -> dict:
     """The settings of a run that decide its poses, as `metrics.json` records them: the config's
     name, size, window, stride, the update rule and its rates, alignment, and the run-time loss's
     epipolar weight, and the pose refinement and its feedback."""
-    rule = RULES[online]
+    rule, loss = RULES[online], run_time_config(cfg).loss
     return {"config": cfg.name, "size": [cfg.model.height, cfg.model.width], "window_len": cfg.model.window_len,
             "stride": adapt_stride(cfg), "lr": cfg.adapt.lr, "optimizer": cfg.adapt.optimizer if rule.learns else None,
             "beta": feature_beta(cfg), "align_unit": cfg.meta.align, "lstm_state": cfg.meta.lstm_state,
             "weight_decay": cfg.adapt.weight_decay, "anchor": cfg.adapt.anchor,
-            "lambda_e": run_time_config(cfg).loss.lambda_e,
-            "loss_lateral_zero": run_time_config(cfg).loss.lateral_zero if rule.learns else None,
-            "hold_depth_scale": run_time_config(cfg).loss.hold_depth_scale if rule.learns else None, "inner_lr": cfg.meta.inner_lr if rule.two_windows else None,
+            "lambda_e": loss.lambda_e, "loss_lateral_zero": loss.lateral_zero if rule.learns else None,
+            "hold_depth_scale": loss.hold_depth_scale if rule.learns else None,
+            "inner_lr": cfg.meta.inner_lr if rule.two_windows else None,
             "gate": cfg.adapt.gate if rule.two_windows else None, "refine_levels": cfg.adapt.refine_levels,
             "refine_iters": cfg.adapt.refine_iters if cfg.adapt.refine_levels else None,
             "refine_lateral": cfg.adapt.refine_lateral if cfg.adapt.refine_levels else None,

@@ -2,16 +2,13 @@
 move a depth map's overall scale (`jaxvo.meta.task._held_scale`), checked by directional
 derivatives; and its run-time setting `adapt.hold_depth_scale` (`run_time_config`)."""
 
-import dataclasses
-
 import jax
 import jax.numpy as jnp
 import numpy as np
-import pytest
 
 from jaxvo import config
 from jaxvo.meta.online import run_time_config
-from jaxvo.meta.task import Task, _held_scale, task_loss
+from jaxvo.meta.task import _held_scale, task_loss
 
 
 def test_held_scale_keeps_the_value_and_removes_the_scale_direction():
@@ -36,18 +33,11 @@ def test_held_scale_keeps_the_value_and_removes_the_scale_direction():
     assert abs(float(jax.grad(lambda c: jnp.sum(jnp.sin(c * d)))(1.0))) > 1.0
 
 
-@pytest.fixture(scope="module")
-def net(micro_net):
-    return micro_net
-
-
-def test_the_loss_keeps_its_value_and_its_gradient_changes(net):
+def test_the_loss_keeps_its_value_and_its_gradient_changes(micro_net, loss_task):
     """With `loss.hold_depth_scale` the window's loss is the plain one and its gradient differs
     (the component that scales the depth is gone); `adapt.hold_depth_scale` sets it at run time."""
-    cfg, graphdef, params, state, window = net
-    task = lambda **lo: Task.bind(graphdef, dataclasses.replace(cfg, loss=dataclasses.replace(cfg.loss, **lo)),  # noqa: E731
-                                  beta=1.0, carry_index=0)
-    held, plain = task(hold_depth_scale=True), task()
+    cfg, graphdef, params, state, window = micro_net
+    held, plain = loss_task(cfg, graphdef, hold_depth_scale=True), loss_task(cfg, graphdef)
     (l1, _), g1 = jax.value_and_grad(lambda th: task_loss(th, state, window, held), has_aux=True)(params)
     (l0, _), g0 = jax.value_and_grad(lambda th: task_loss(th, state, window, plain), has_aux=True)(params)
     np.testing.assert_allclose(l1, l0, rtol=1e-6)

@@ -1,8 +1,6 @@
 """`loss.lambda_p` (jaxvo/losses/pose_prior.py) against a hand-computed case, and
 `loss.prior_warp`'s view synthesis: a known prior takes the pose's place in the warp."""
 
-import dataclasses
-
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -10,7 +8,7 @@ import pytest
 
 from jaxvo.geometry import pose_vec_to_matrix
 from jaxvo.losses.pose_prior import pose_prior_loss
-from jaxvo.meta.task import Task, task_loss
+from jaxvo.meta.task import task_loss
 
 
 def test_pose_prior_loss_by_hand():
@@ -37,21 +35,16 @@ def net(micro_net):
     return micro_net
 
 
-def _task(cfg, graphdef, **loss):
-    cfg = dataclasses.replace(cfg, loss=dataclasses.replace(cfg.loss, **loss))
-    return Task.bind(graphdef, cfg, beta=1.0, carry_index=0)
-
-
-def test_prior_warp_takes_the_pose_out_of_the_view_synthesis(net):
+def test_prior_warp_takes_the_pose_out_of_the_view_synthesis(net, loss_task):
     """With every pair's prior known and equal to the network's own pose, the loss is the plain
     one, but PoseNet gets no gradient from it (the warp's pose is a constant); unknown pairs
     warp with the network's pose as before. Without the window's prior the loss refuses."""
     cfg, graphdef, params, state, window = net
     p = cfg.model.window_len - 1
-    plain = _task(cfg, graphdef)
+    plain = loss_task(cfg, graphdef)
     loss, aux = task_loss(params, state, window, plain)
     prior = {"pose_prior": pose_vec_to_matrix(aux["pose"]), "prior_known": jnp.ones((1, p))}
-    warp = _task(cfg, graphdef, prior_warp=True)
+    warp = loss_task(cfg, graphdef, prior_warp=True)
     got, _ = task_loss(params, state, {**window, **prior}, warp)
     np.testing.assert_allclose(got, loss, rtol=1e-5)
     grad = lambda task, w: jax.grad(lambda th: task_loss(th, state, w, task)[0])(params)
@@ -68,7 +61,7 @@ def test_prior_warp_takes_the_pose_out_of_the_view_synthesis(net):
     with pytest.raises(ValueError, match="pose_prior"):
         task_loss(params, state, window, warp)
     # lambda_p adds lambda_p times the pull toward the prior: 0 at the network's own pose
-    pull = _task(cfg, graphdef, lambda_p=2.0)
+    pull = loss_task(cfg, graphdef, lambda_p=2.0)
     moved = {**prior, "pose_prior": pose_vec_to_matrix(aux["pose"] + 0.01)}
     got0, _ = task_loss(params, state, {**window, **prior}, pull)
     got1, aux1 = task_loss(params, state, {**window, **moved}, pull)
