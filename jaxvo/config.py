@@ -118,6 +118,14 @@ class LossConfig:
     # network's too-long step, and a refinement holding that depth keeps the step). At run time
     # `adapt.hold_depth_scale` sets it.
     hold_depth_scale: bool = False
+    # A pull of the depth's scale toward a reference (not the paper's): `depth_scale_anchor *
+    # mean_(b, n) (mean_(h, w) log d - r)^2` over the window's full-resolution depth maps, r the
+    # window's `depth_ref` `(B, N)`: at run time (`adapt.depth_scale_anchor`) the log geometric
+    # mean of the pretrained (frozen) network's depth of the same frames. A single image's depth
+    # does not see the car's speed, so its scale cannot follow PoseNet's speed prior; unlike
+    # `hold_depth_scale`, which only removes the gradient along each map's scale, it also stops
+    # the drift that the updates of the depth's shape carry into later frames. 0: off.
+    depth_scale_anchor: float = 0.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -238,6 +246,12 @@ class AdaptConfig:
     # overall scale, so that the depth's scale does not follow PoseNet's speed prior. False: the
     # pretraining's `loss.hold_depth_scale`.
     hold_depth_scale: bool = False
+    # The pull of the adapted depth's scale toward the frozen network's on the same frames
+    # (`loss.depth_scale_anchor` at run time; not in the paper): the run also steps the
+    # pretrained network as the `none` rule does, with its own stream state, and each window
+    # carries the log geometric mean of its depth maps (`depth_ref`). 0: the pretraining's
+    # `loss.depth_scale_anchor`.
+    depth_scale_anchor: float = 0.0
     # Feedback of the refined poses into the adaptation (needs refine_levels > 0): each pair's
     # refined pose becomes that pair's prior in the later windows that contain it (with stride
     # s, the first N - 1 - s pairs of a window and all of the meta rule's D_i), as
@@ -510,6 +524,8 @@ def validate(cfg: Config) -> Config:
     need(a.lr >= 0, "adapt.lr", a.lr, "a rate >= 0")
     need(a.weight_decay >= 0, "adapt.weight_decay", a.weight_decay, "a decay >= 0")
     need(a.anchor >= 0, "adapt.anchor", a.anchor, "a strength >= 0")
+    need(a.depth_scale_anchor >= 0, "adapt.depth_scale_anchor", a.depth_scale_anchor, "a weight >= 0 (0: off)")
+    need(cfg.loss.depth_scale_anchor >= 0, "loss.depth_scale_anchor", cfg.loss.depth_scale_anchor, "a weight >= 0 (0: off)")
     need(a.lambda_e >= 0, "adapt.lambda_e", a.lambda_e, "a weight >= 0")
     need(0 <= a.stride <= m.window_len - 1, "adapt.stride", a.stride,
          f"0 (N - 1, disjoint pairs) or 1..window-1={m.window_len - 1}, so that every pair gets a pose")

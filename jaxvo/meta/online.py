@@ -72,7 +72,7 @@ from jaxvo.config import AdaptConfig, Config, ModelConfig, adapt_stride, to_dict
 from jaxvo.geometry import matrix_to_pose_vec, pose_vec_to_matrix
 from jaxvo.geometry.refine import refine_pose
 from jaxvo.meta.objective import meta_value_and_grad, naive_value_and_grad
-from jaxvo.meta.task import StreamState, Task, initial_state, mirrored_forward, task_loss
+from jaxvo.meta.task import StreamState, Task, initial_state, log_scale, mirrored_forward, task_loss
 from jaxvo.modes import ONLINE_MODES as MODES, OPTIMIZERS
 from jaxvo.runtime import step_compiler_options
 
@@ -95,17 +95,20 @@ def run_time_config(cfg: Config) -> Config:
 
     `loss.lambda_e` becomes `loss.lambda_e + adapt.lambda_e`; where the refined poses are fed
     back (`feeds_back`), `loss.lambda_p` gains `adapt.refine_distill` and `loss.prior_warp`
-    `adapt.refine_warp`; `adapt.loss_lateral_zero = "on"` sets `loss.lateral_zero` and
-    `adapt.hold_depth_scale` `loss.hold_depth_scale`; everything else is `cfg`. The
+    `adapt.refine_warp`; `adapt.loss_lateral_zero = "on"` sets `loss.lateral_zero`,
+    `adapt.hold_depth_scale` `loss.hold_depth_scale` and a positive `adapt.depth_scale_anchor`
+    `loss.depth_scale_anchor`; everything else is `cfg`. The
     online state, the step and the host's matcher (`jaxvo.run.adapt`) all read this one.
     """
     a, lo = cfg.adapt, cfg.loss
-    if a.lambda_e <= 0 and not feeds_back(cfg) and a.loss_lateral_zero != "on" and not a.hold_depth_scale:
+    if (a.lambda_e <= 0 and not feeds_back(cfg) and a.loss_lateral_zero != "on" and not a.hold_depth_scale
+            and a.depth_scale_anchor <= 0):
         return cfg
     return dataclasses.replace(cfg, loss=dataclasses.replace(
         lo, lambda_e=lo.lambda_e + a.lambda_e, lambda_p=lo.lambda_p + a.refine_distill,
         prior_warp=lo.prior_warp or bool(a.refine_warp), lateral_zero=lo.lateral_zero or a.loss_lateral_zero == "on",
-        hold_depth_scale=lo.hold_depth_scale or bool(a.hold_depth_scale)))
+        hold_depth_scale=lo.hold_depth_scale or bool(a.hold_depth_scale),
+        depth_scale_anchor=a.depth_scale_anchor if a.depth_scale_anchor > 0 else lo.depth_scale_anchor))
 
 
 def feeds_back(cfg: Config) -> bool:
@@ -202,6 +205,8 @@ def init_online_state(params, source_stats: dict, cfg: Config, *, online: str) -
         if cfg.loss.lambda_e > 0:
             prev["matches"] = jnp.zeros((1, m.window_len - 1, cfg.loss.epipolar_matches, 4), jnp.float32)
             prev["match_weight"] = jnp.zeros((1, m.window_len - 1, cfg.loss.epipolar_matches), jnp.float32)
+        if cfg.loss.depth_scale_anchor > 0:
+            prev["depth_ref"] = jnp.zeros((1, m.window_len), jnp.float32)
     if feeds_back(cfg):  # the refined poses of the latest window's pairs (none known yet)
         p = m.window_len - 1
         prev["pose_prior"] = jnp.broadcast_to(jnp.eye(4, dtype=jnp.float32), (1, p, 4, 4))
@@ -462,6 +467,20 @@ def _refining(step: Callable, a: AdaptConfig, pairs: int | None, stride: int, fe
             state = state._replace(prev=prev)
         return state, out
     return refined
+
+
+def reference_config(cfg: Config) -> Config:
+    """The config of the frozen reference a run with `adapt.depth_scale_anchor > 0` steps beside
+    its own: the `none` rule of the same network, stride and alignment, without refinement and
+    without the anchor (whose `depth_ref` it provides)."""
+    return dataclasses.replace(cfg, loss=dataclasses.replace(cfg.loss, depth_scale_anchor=0.0), adapt=dataclasses.replace(
+        cfg.adapt, depth_scale_anchor=0.0, refine_levels=0, refine_lateral_zero="off", refine_distill=0.0,
+        refine_warp=False, refine_depth_flip=False, refine_mirror_pose=False))
+
+
+def depth_reference(out: dict) -> jax.Array:
+    """`depth_ref` `(1, N)` of a window from the reference step's outputs (`out['depth']` `(N, H, W)`)."""
+    return log_scale(out["depth"][None, ..., None])
 
 
 def _check_resolved(a: AdaptConfig) -> None:

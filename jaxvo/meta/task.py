@@ -89,7 +89,9 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
             with `loss.lambda_e > 0` also `matches` `(B, N - 1, M, 4)` and `match_weight`
             `(B, N - 1, M)` of every pair (jaxvo/classical/correspondences.py); with
             `loss.lambda_p > 0` or `loss.prior_warp` also `pose_prior` `(B, N - 1, 4, 4)` and
-            `prior_known` `(B, N - 1)` (online adaptation's refined poses of earlier windows).
+            `prior_known` `(B, N - 1)` (online adaptation's refined poses of earlier windows);
+            with `loss.depth_scale_anchor > 0` also `depth_ref` `(B, N)`, the log geometric
+            mean of a reference depth of each frame (online adaptation's frozen network).
         task: the network and static settings (`Task`).
 
     Returns:
@@ -111,6 +113,9 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
     if prior and "pose_prior" not in window:
         raise ValueError("loss.lambda_p > 0 or loss.prior_warp needs the window's 'pose_prior' and 'prior_known' "
                          "(online adaptation's adapt.refine_distill / adapt.refine_warp provide them)")
+    if task.loss.depth_scale_anchor > 0 and "depth_ref" not in window:
+        raise ValueError("loss.depth_scale_anchor > 0 needs the window's 'depth_ref' (B, N) "
+                         "(online adaptation's adapt.depth_scale_anchor provides it)")
     T_src_tgt = T_net  # the pose of the view synthesis
     if task.loss.lateral_zero:  # the vehicle's motion model: no sideways step
         T_src_tgt = T_src_tgt.at[:, 0, 3].set(0.0)
@@ -169,6 +174,10 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
         pp = pose_prior_loss(_pairs(out["pose"]), _pairs(window["pose_prior"]), _pairs(window["prior_known"]))
         loss = loss + task.loss.lambda_p * pp
         terms = {**terms, "pose_prior": pp}
+    if task.loss.depth_scale_anchor > 0:
+        sa = depth_scale_pull(out["depth"][0], window["depth_ref"])
+        loss = loss + task.loss.depth_scale_anchor * sa
+        terms = {**terms, "depth_scale_anchor": sa}
     aux = {"state": StreamState(stats, carry), "pose": out["pose"], "depth": out["depth"][0],
            "observed": observed, "terms": terms}
     return loss, aux
@@ -177,8 +186,19 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
 def _held_scale(depth: jax.Array) -> jax.Array:
     """`depth` `(B, N, H, W, 1)` with the gradient along each map's overall scale removed:
     `d g' / g`, g the map's geometric mean and g' the same under `stop_gradient` (`loss.hold_depth_scale`)."""
-    g = jnp.exp(jnp.mean(jnp.log(depth), axis=(2, 3, 4), keepdims=True))
+    g = jnp.exp(log_scale(depth))[:, :, None, None, None]
     return depth * jax.lax.stop_gradient(g) / g
+
+
+def log_scale(depth: jax.Array) -> jax.Array:
+    """`(B, N)`: the log geometric mean of each depth map of `depth` `(B, N, H, W, 1)`."""
+    return jnp.mean(jnp.log(depth), axis=(2, 3, 4))
+
+
+def depth_scale_pull(depth: jax.Array, ref: jax.Array) -> jax.Array:
+    """`mean_(b, n) (log_scale(depth) - ref)^2`: how far each map's scale is from its reference
+    `ref` `(B, N)` (a log geometric mean; `loss.depth_scale_anchor`)."""
+    return jnp.mean(jnp.square(log_scale(depth) - jax.lax.stop_gradient(ref)))
 
 
 # A pose vector under x -> -x: M T M, M = diag(-1, 1, 1). A tuple, so that importing this module

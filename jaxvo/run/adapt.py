@@ -21,7 +21,8 @@ import jax
 import numpy as np
 
 from jaxvo.config import Config, adapt_stride
-from jaxvo.meta.online import RULES, check_mode, feature_beta, for_sequence, init_online_state, make_step, run_time_config
+from jaxvo.meta.online import (RULES, check_mode, depth_reference, feature_beta, for_sequence, init_online_state,
+                               make_step, reference_config, run_time_config)
 from jaxvo.runtime import peak_rss_mb
 
 
@@ -106,9 +107,14 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
            **(info or {})}
     ckpts = Checkpoints(out_dir, record(cfg, run), every=checkpoint_every, resume=resume)
     state = init_online_state(params, source_stats, cfg, online=online)
-    restored, host = ckpts.latest(state) if resume else (None, None)
+    # With adapt.depth_scale_anchor the frozen network runs beside (`_Reference`), and its state
+    # is saved and restored with the run's.
+    ref = _Reference(graphdef, cfg, params, source_stats) if run_time_config(cfg).loss.depth_scale_anchor > 0 else None
+    restored, host = ckpts.latest(state if ref is None else (state, ref.state)) if resume else (None, None)
     if restored is not None:
         state = restored
+        if ref is not None:
+            state, ref.state = restored
         host.resumed_at.append(host.windows)
         poses = list(_cut_pose_files(out_dir, host.poses))
     else:
@@ -150,7 +156,7 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
                 writer.write(poses[0], stamps[0])
             for k, win in enumerate(windows, start=host.windows):
                 t0 = time.perf_counter()
-                state, out = step(state, _step_input(win))
+                state, out = step(state, _step_input(win, ref))
                 rel = np.asarray(out["T_prev_cur"], np.float64)  # waits for the step
                 host.step_s.append(time.perf_counter() - t0)
                 host.losses.append(float(out["loss"]))
@@ -160,7 +166,8 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
                 host.gate_shut += int(out["gate_shut"])
                 emit(rel, out, win["indices"], n - 1 if k == 0 else stride, writer, first=k == 0)
                 host.windows, host.poses, host.last_rel = k + 1, len(poses), last_rel.tolist()
-                ckpts.maybe_save(state, dataclasses.replace(host, wall_s=host.wall_s + time.perf_counter() - t_start))
+                ckpts.maybe_save(state if ref is None else (state, ref.state),
+                                 dataclasses.replace(host, wall_s=host.wall_s + time.perf_counter() - t_start))
                 bar.update(1)
                 if len(host.step_s) == 1:
                     bar.set_postfix(compile=f"{host.step_s[0]:.1f}s")
@@ -170,7 +177,7 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
                 tail = load_window(seq, np.arange(seq.num_frames - n, seq.num_frames), size)
                 frozen = make_step(graphdef, cfg, online="none")
                 t0 = time.perf_counter()
-                state, out = frozen(state, _step_input(matched(tail)))
+                state, out = frozen(state, _step_input(matched(tail), ref))
                 rel = np.asarray(out["T_prev_cur"], np.float64)
                 host.step_s.append(time.perf_counter() - t0)
                 left = seq.num_frames - 1 - last_end
@@ -238,6 +245,7 @@ def run_settings(cfg: Config, online: str) -> dict:
             "weight_decay": cfg.adapt.weight_decay, "anchor": cfg.adapt.anchor,
             "lambda_e": loss.lambda_e, "loss_lateral_zero": loss.lateral_zero if rule.learns else None,
             "hold_depth_scale": loss.hold_depth_scale if rule.learns else None,
+            "depth_scale_anchor": loss.depth_scale_anchor if rule.learns else None,
             "inner_lr": cfg.meta.inner_lr if rule.two_windows else None,
             "gate": cfg.adapt.gate if rule.two_windows else None, "refine_levels": cfg.adapt.refine_levels,
             "refine_iters": cfg.adapt.refine_iters if cfg.adapt.refine_levels else None,
@@ -270,7 +278,24 @@ def _matcher(cfg: Config):
     return matched
 
 
-def _step_input(win: dict) -> dict:
-    """A window as the online step takes it: a batch of one."""
-    return {k: win[k][None] for k in ("images", "K", "matches", "match_weight") if k in win}
+def _step_input(win: dict, ref: _Reference | None = None) -> dict:
+    """A window as the online step takes it: a batch of one; with `ref`, its `depth_ref`."""
+    batch = {k: win[k][None] for k in ("images", "K", "matches", "match_weight") if k in win}
+    return batch if ref is None else {**batch, "depth_ref": ref(batch)}
+
+
+class _Reference:
+    """The pretrained network stepped beside an adapting run (`adapt.depth_scale_anchor`): the
+    `none` rule of `reference_config(cfg)` with its own online state, so that each window's
+    `depth_ref` is the log geometric mean of the frozen network's depth of its frames, the
+    depth a frozen run of the same sequence gives."""
+
+    def __init__(self, graphdef, cfg: Config, params, source_stats: dict):
+        rcfg = reference_config(cfg)
+        self.step = make_step(graphdef, rcfg, online="none")
+        self.state = init_online_state(params, source_stats, rcfg, online="none")
+
+    def __call__(self, batch: dict):
+        self.state, out = self.step(self.state, {k: batch[k] for k in ("images", "K")})
+        return depth_reference(out)
 
