@@ -1,5 +1,9 @@
-"""The `mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_online` config: the shipped
-model. Its three-level pose refinement with the near pixels weighted down and a quadratic
+"""The `mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_online` config: the model
+shipped from the twelfth session to the fourteenth, which shipped it with the depth's scale
+anchored to the frozen network's in the updates' loss
+(`configs/mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_anchor_online.py`; the same
+weights; `git show 89e083b:jaxvo/pretrained/mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_online-town_sunny.npz`
+is this file, `--set adapt.depth_scale_anchor=0.0` on the shipped one runs the same). Its three-level pose refinement with the near pixels weighted down and a quadratic
 correction of the depth's logarithm estimated with the pose
 (`configs/mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_online.py`) uses the vehicle's
 motion model on KITTI-layout sequences (`adapt.refine_lateral_zero = "kitti"`; issue 12, twelfth
@@ -15,7 +19,8 @@ Its measurements are in jaxvo/pretrained/README.md ("The vehicle's motion model"
 
 Run:
     jaxvo adapt --seq 09 --data ~/.cache/jaxvo/synth/town_fog-seed0-64x192-n600-r1 \\
-        --ckpt pretrained:mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_online-town_sunny.npz --online meta
+        --ckpt pretrained:mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_anchor_online-town_sunny.npz --online meta \\
+        --set adapt.depth_scale_anchor=0.0
 """
 
 from pathlib import Path

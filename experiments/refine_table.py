@@ -39,17 +39,21 @@ WARP = HERE / "results" / "mini_batch8_wide_jitter_fullres_ft_refine3_warp_onlin
 VARIANTS = HERE / "results" / "refine_variants"
 OFFLINE = HERE / "results" / "refine_offline" / "tilt.json"  # experiments/refine_offline.py on saved depths
 # `OFFLINE`'s rows shown, each as its modes' labels; `SHIPPED` is the shipped refinement's
-# (the plane tilt in the eleventh session; since the twelfth the quadratic with the vehicle's
-# motion model, `adapt.refine_lateral_zero`), in `--shipped`.
+# (the plane tilt in the eleventh session; in the twelfth the quadratic with the vehicle's
+# motion model, `adapt.refine_lateral_zero`; since the fourteenth with the updates' depth scale
+# anchored to the frozen network's, `adapt.depth_scale_anchor`), in `--shipped`.
 OFFLINE_SETS = {"c = 3, tilt 1e-6": "c = 3, depth tilt", "c = 3, quadratic tilt 1e-6": "c = 3, quadratic tilt",
                 "c = 3, quadratic tilt 1e-6, lateral zero": "c = 3, quadratic tilt, lateral zero",
                 "c = 3, quadratic tilt 1e-6, lateral zero, loss lateral zero": "c = 3, quadratic tilt, lateral zero, loss lateral zero",
                 "c = 3, quadratic tilt 1e-6, lateral zero, loss lateral zero, depth scale held":
-                    "c = 3, quadratic tilt, lateral zero, loss lateral zero, depth scale held"}
-SHIPPED = "c = 3, quadratic tilt 1e-6, lateral zero"
-# the shipped refinement's indoor files, refine_variants/<mode>_<INDOOR>_room_fr2desk_00_metrics.json
-# (a TUM sequence: the vehicle's motion model is off there, so the quadratic tilt's runs)
-INDOOR = "quad"
+                    "c = 3, quadratic tilt, lateral zero, loss lateral zero, depth scale held",
+                "c = 3, quadratic tilt 1e-6, lateral zero, depth scale anchor 0.1":
+                    "c = 3, quadratic tilt, lateral zero, depth scale anchor 0.1"}
+SHIPPED = "c = 3, quadratic tilt 1e-6, lateral zero, depth scale anchor 0.1"
+# the shipped model's indoor files, refine_variants/<mode>_<INDOOR[mode]>_room_fr2desk_00_metrics.json
+# (a TUM sequence: the vehicle's motion model is off there; the frozen run has no updates, so the
+# depth scale anchor does not change it, and its file is the quadratic tilt's)
+INDOOR = {"frozen": "quad", "naive": "anchor", "meta": "anchor"}
 MODE_LABELS = {"frozen": "frozen", "naive": "naive online", "meta": "meta online"}
 OFFLINE_ROWS = {(key, mode): f"{MODE_LABELS[mode]} + refinement, 3 levels, {suffix}"
                 for key, suffix in OFFLINE_SETS.items() for mode in MODE_LABELS}
@@ -180,7 +184,7 @@ SHIPPED_ROWS = (("learned, frozen", "frozen", "learned, frozen"),
 
 def shipped() -> None:
     """Issue 12's table per sequence for the shipped model (module doc, `--shipped`): the driving
-    rows from `OFFLINE` (`SHIPPED`), the indoor ones from `refine_variants/<mode>_<INDOOR>_room_fr2desk_00_metrics.json`."""
+    rows from `OFFLINE` (`SHIPPED`), the indoor ones from `refine_variants/<mode>_<INDOOR[mode]>_room_fr2desk_00_metrics.json`."""
     indoor = _summary(BASE / "vo_quality.json").get
     offline = json.loads(OFFLINE.read_text())["rows"][SHIPPED]
     for seq in SEQS:
@@ -202,7 +206,9 @@ def shipped() -> None:
                     continue
                 frozen = d["t_err"] if mode == "frozen" else frozen
                 ratio = f" ({d['t_err'] / frozen:.2f}x frozen)" if frozen and mode != "frozen" else ""
-                depth = base[depth_of][name]["abs_rel"]["mean"]
+                # the run's own depth where the row records it (the anchor changes the updates'
+                # depth), else that of the unrefined run of the same mode
+                depth = d["abs_rel"] if "abs_rel" in d else base[depth_of][name]["abs_rel"]["mean"]
                 print(f"| {label} | {d['t_err']:.2f}{ratio} | {d['r_err']:.2f} | {depth:.3f} |")
     print("\n**room_fr2desk/00** (TUM layout, 300 frames rendered at 96x128; RPE over 1 s)\n")
     print("| row | RPE m/s | ATE m | depth abs rel |\n|---|---|---|---|")
@@ -210,10 +216,10 @@ def shipped() -> None:
         t = indoor(label)["room_fr2desk/00"]
         print(f"| {label} | {t['rpe_trans_rmse']['mean']:.4f} | {t['ate_rmse']['mean']:.3f} | n/a |")
     for label, mode, depth_of in SHIPPED_ROWS:
-        m = VARIANTS / f"{mode}_{INDOOR}_room_fr2desk_00_metrics.json"
+        m = VARIANTS / f"{mode}_{INDOOR[mode]}_room_fr2desk_00_metrics.json"
         if m.exists():
             d = json.loads(m.read_text())
-            depth = indoor(depth_of)["room_fr2desk/00"]["abs_rel"]["mean"]
+            depth = d["depth"]["errors"]["abs_rel"] if "depth" in d else indoor(depth_of)["room_fr2desk/00"]["abs_rel"]["mean"]
             print(f"| {label} | {d['rpe_trans_rmse']:.4f} | {d['ate_rmse']:.3f} | {depth:.3f} |")
 
 

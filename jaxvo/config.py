@@ -248,9 +248,9 @@ class AdaptConfig:
     hold_depth_scale: bool = False
     # The pull of the adapted depth's scale toward the frozen network's on the same frames
     # (`loss.depth_scale_anchor` at run time; not in the paper): the run also steps the
-    # pretrained network as the `none` rule does, with its own stream state, and each window
-    # carries the log geometric mean of its depth maps (`depth_ref`). 0: the pretraining's
-    # `loss.depth_scale_anchor`.
+    # pretrained network with a frozen run's stream state (`jaxvo.meta.online.make_reference_step`),
+    # and each window carries the log geometric mean of its depth maps (`depth_ref`). 0: the
+    # pretraining's `loss.depth_scale_anchor`.
     depth_scale_anchor: float = 0.0
     # Feedback of the refined poses into the adaptation (needs refine_levels > 0): each pair's
     # refined pose becomes that pair's prior in the later windows that contain it (with stride

@@ -72,7 +72,7 @@ from jaxvo.config import AdaptConfig, Config, ModelConfig, adapt_stride, to_dict
 from jaxvo.geometry import matrix_to_pose_vec, pose_vec_to_matrix
 from jaxvo.geometry.refine import refine_pose
 from jaxvo.meta.objective import meta_value_and_grad, naive_value_and_grad
-from jaxvo.meta.task import StreamState, Task, initial_state, log_scale, mirrored_forward, task_loss
+from jaxvo.meta.task import StreamState, Task, initial_state, log_scale, mirrored_forward, network_forward, task_loss
 from jaxvo.modes import ONLINE_MODES as MODES, OPTIMIZERS
 from jaxvo.runtime import step_compiler_options
 
@@ -469,20 +469,6 @@ def _refining(step: Callable, a: AdaptConfig, pairs: int | None, stride: int, fe
     return refined
 
 
-def reference_config(cfg: Config) -> Config:
-    """The config of the frozen reference a run with `adapt.depth_scale_anchor > 0` steps beside
-    its own: the `none` rule of the same network, stride and alignment, without refinement and
-    without the anchor (whose `depth_ref` it provides)."""
-    return dataclasses.replace(cfg, loss=dataclasses.replace(cfg.loss, depth_scale_anchor=0.0), adapt=dataclasses.replace(
-        cfg.adapt, depth_scale_anchor=0.0, refine_levels=0, refine_lateral_zero="off", refine_distill=0.0,
-        refine_warp=False, refine_depth_flip=False, refine_mirror_pose=False))
-
-
-def depth_reference(out: dict) -> jax.Array:
-    """`depth_ref` `(1, N)` of a window from the reference step's outputs (`out['depth']` `(N, H, W)`)."""
-    return log_scale(out["depth"][None, ..., None])
-
-
 def _check_resolved(a: AdaptConfig) -> None:
     """Refuses `adapt.refine_lateral_zero` or `adapt.loss_lateral_zero` = "kitti", which only
     `for_sequence` can resolve."""
@@ -559,3 +545,25 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
     parts = {"online": online, "first_order": bool(fo), "compiler_options": options,
              **{k: to_dict(cfg)[k] for k in ("model", "loss", "meta", "adapt")}}
     return aot.cached(traced, name=name, parts=parts, donate_argnums=0, **({"compiler_options": options} if options else {}))
+
+
+def make_reference_step(graphdef, cfg: Config) -> Callable:
+    """The reference of `adapt.depth_scale_anchor`: `ref(params, stream, images) -> (stream,
+    depth_ref)`, jitted.
+
+    The pretrained network's DepthNet and PoseNet on the window `images` `(1, N, H, W, 3)` with
+    the stream state a frozen run carries (`network_forward`; the `none` rule's alignment rate
+    and stride), so `depth_ref` `(1, N)`, the log geometric mean of each frame's depth, is that
+    of the depth a frozen run of the sequence gives. The stream is donated; a non-finite new one
+    keeps the previous one, as the rules do. The run steps it beside its own step
+    (`jaxvo.run.adapt`), with theta_0, and each window carries `depth_ref` into the updates' loss.
+    """
+    cfg = run_time_config(cfg)
+    task = Task.bind(graphdef, cfg, beta=feature_beta(cfg), carry_index=adapt_stride(cfg) - 1)
+
+    def _reference(params, stream: StreamState, images: jax.Array):
+        out, new = network_forward(params, stream, images, task)
+        return _select(_all_finite(new), new, stream), log_scale(out["depth"][0])
+
+    parts = {"online": "reference", **{k: to_dict(cfg)[k] for k in ("model", "meta", "adapt")}}
+    return aot.cached(_reference, name="_reference", parts=parts, donate_argnums=1)

@@ -79,6 +79,22 @@ def _pairs(x: jax.Array) -> jax.Array:
     return x.reshape((-1,) + x.shape[2:])
 
 
+def network_forward(params: Any, state: StreamState, images: jax.Array, task: Task) -> tuple[dict, StreamState]:
+    """DepthNet and PoseNet on a window `images` `(B, N, H, W, 3)`: `(out, state after it)`.
+
+    `out` as `model.apply` gives it (`depth` and `disp` per scale, `pose` `(B, N - 1, 6)`,
+    `observed` statistics); the state's statistics are updated by these networks' layers (the
+    MaskNet's, which `task_loss` runs after the warp, are not), and its ConvLSTM carry is the
+    stream's unchanged with `lstm_state == "window"` (each window starts from zero).
+    """
+    per_window = task.lstm_state == "window"
+    carry_in = jax.tree.map(jnp.zeros_like, state.carry) if per_window else state.carry
+    out, stats, carry = model.apply(task.graphdef, params, state.stats, images, carry_in,
+                                    beta=task.beta, carry_index=task.carry_index, align=task.align,
+                                    downsample=task.model.input_downsample)
+    return out, StreamState(stats, state.carry if per_window else carry)
+
+
 def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tuple[jax.Array, dict]:
     """The loss `L(theta, D)` of one window, with the stream state threaded through.
 
@@ -101,13 +117,7 @@ def task_loss(params: Any, state: StreamState, window: dict, task: Task) -> tupl
     graphdef, beta, carry_index = task.graphdef, task.beta, task.carry_index
     images, K = window["images"], window["K"]
     b, n, h, w, _ = images.shape
-    per_window = task.lstm_state == "window"
-    carry_in = jax.tree.map(jnp.zeros_like, state.carry) if per_window else state.carry
-    out, stats, carry = model.apply(graphdef, params, state.stats, images, carry_in,
-                                    beta=beta, carry_index=carry_index, align=task.align,
-                                    downsample=task.model.input_downsample)
-    if per_window:
-        carry = state.carry
+    out, (stats, carry) = network_forward(params, state, images, task)
     T_net = _pairs(pose_vec_to_matrix(out["pose"]))  # T_{t-1 <- t}, (B (N-1), 4, 4)
     prior = task.loss.lambda_p > 0 or task.loss.prior_warp
     if prior and "pose_prior" not in window:

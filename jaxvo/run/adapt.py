@@ -21,8 +21,8 @@ import jax
 import numpy as np
 
 from jaxvo.config import Config, adapt_stride
-from jaxvo.meta.online import (RULES, check_mode, depth_reference, feature_beta, for_sequence, init_online_state,
-                               make_step, reference_config, run_time_config)
+from jaxvo.meta.online import (RULES, check_mode, feature_beta, for_sequence, init_online_state, make_reference_step,
+                               make_step, run_time_config)
 from jaxvo.runtime import peak_rss_mb
 
 
@@ -285,17 +285,19 @@ def _step_input(win: dict, ref: _Reference | None = None) -> dict:
 
 
 class _Reference:
-    """The pretrained network stepped beside an adapting run (`adapt.depth_scale_anchor`): the
-    `none` rule of `reference_config(cfg)` with its own online state, so that each window's
-    `depth_ref` is the log geometric mean of the frozen network's depth of its frames, the
-    depth a frozen run of the same sequence gives."""
+    """The pretrained network stepped beside an adapting run (`adapt.depth_scale_anchor`,
+    `make_reference_step`): theta_0 and the stream state of a frozen run, so that each window's
+    `depth_ref` is the log geometric mean of the depth a frozen run gives its frames. `state` (the
+    stream) is saved and restored with the run's."""
 
     def __init__(self, graphdef, cfg: Config, params, source_stats: dict):
-        rcfg = reference_config(cfg)
-        self.step = make_step(graphdef, rcfg, online="none")
-        self.state = init_online_state(params, source_stats, rcfg, online="none")
+        from jaxvo.meta.task import initial_state
+
+        self.step = make_reference_step(graphdef, cfg)
+        self.params = params
+        # fresh buffers: the step donates the stream
+        self.state = jax.tree.map(lambda x: jax.numpy.array(x, copy=True), initial_state(source_stats, cfg, 1))
 
     def __call__(self, batch: dict):
-        self.state, out = self.step(self.state, {k: batch[k] for k in ("images", "K")})
-        return depth_reference(out)
-
+        self.state, ref = self.step(self.params, self.state, batch["images"])
+        return ref
