@@ -516,6 +516,8 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
     _check_resolved(cfg.adapt)
     cfg = run_time_config(cfg)
     rule = RULES[online]
+    if not rule.learns and cfg.loss.depth_scale_anchor > 0:  # nothing learns from the pull: no reference
+        cfg = dataclasses.replace(cfg, loss=dataclasses.replace(cfg.loss, depth_scale_anchor=0.0))
     task = Task.bind(graphdef, cfg, beta=feature_beta(cfg), carry_index=adapt_stride(cfg) - 1)
     body = functools.partial(rule.step, task=task, opt=online_optimizer(cfg) if rule.learns else None,
                              alpha=cfg.meta.inner_lr, first_order=bool(first_order) and rule.two_windows,

@@ -107,13 +107,15 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
            **(info or {})}
     ckpts = Checkpoints(out_dir, record(cfg, run), every=checkpoint_every, resume=resume)
     state = init_online_state(params, source_stats, cfg, online=online)
-    # With adapt.depth_scale_anchor the frozen network runs beside (`_Reference`), and its state
-    # is saved and restored with the run's.
-    ref = _Reference(graphdef, cfg, params, source_stats) if run_time_config(cfg).loss.depth_scale_anchor > 0 else None
+    # With adapt.depth_scale_anchor a learning rule's run steps the frozen network beside it
+    # (`_Reference`), whose state is saved and restored with the run's.
+    anchored = RULES[online].learns and run_time_config(cfg).loss.depth_scale_anchor > 0
+    ref = _Reference(graphdef, cfg, params, source_stats) if anchored else None
     restored, host = ckpts.latest(state if ref is None else (state, ref.state)) if resume else (None, None)
     if restored is not None:
-        state = restored
-        if ref is not None:
+        if ref is None:
+            state = restored
+        else:
             state, ref.state = restored
         host.resumed_at.append(host.windows)
         poses = list(_cut_pose_files(out_dir, host.poses))
@@ -177,7 +179,7 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
                 tail = load_window(seq, np.arange(seq.num_frames - n, seq.num_frames), size)
                 frozen = make_step(graphdef, cfg, online="none")
                 t0 = time.perf_counter()
-                state, out = frozen(state, _step_input(matched(tail), ref))
+                state, out = frozen(state, _step_input(matched(tail)))
                 rel = np.asarray(out["T_prev_cur"], np.float64)
                 host.step_s.append(time.perf_counter() - t0)
                 left = seq.num_frames - 1 - last_end

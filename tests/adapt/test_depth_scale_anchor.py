@@ -1,5 +1,5 @@
 """`adapt.depth_scale_anchor` end to end: the reference the run steps beside it is the frozen
-run's depth, frame for frame; the anchored meta run writes a pose per frame and records its
+run's depth, frame for frame, and a frozen run is unchanged by it; the anchored meta run writes a pose per frame and records its
 weight; and a killed anchored run resumes (its reference's state with it) to the uninterrupted
 poses, bit for bit. The micro network and world of tests/adapt/test_online.py."""
 
@@ -37,8 +37,13 @@ def world(tmp_path_factory):
 
 def test_the_reference_is_the_frozen_runs_depth_of_each_frame(world, tmp_path):
     depths = {}
-    adapt_sequence(world.seq, CFG, world.graphdef, world.params, world.stats, online="none", out_dir=tmp_path,
+    adapt_sequence(world.seq, CFG, world.graphdef, world.params, world.stats, online="none", out_dir=tmp_path / "plain",
                    progress=False, depth_sink=lambda i, d: depths.__setitem__(i, d))
+    # a frozen run learns nothing from the pull: the anchored config runs it without a reference
+    m = adapt_sequence(world.seq, ANCHORED, world.graphdef, world.params, world.stats, online="none",
+                       out_dir=tmp_path / "anchored", progress=False)
+    assert m["depth_scale_anchor"] is None
+    assert (tmp_path / "anchored" / "poses_kitti.txt").read_bytes() == (tmp_path / "plain" / "poses_kitti.txt").read_bytes()
     ref = _Reference(world.graphdef, ANCHORED, world.params, world.stats)
     seen = {}
     for k, win in enumerate(stream_windows(world.seq, N, size=(CFG.model.height, CFG.model.width), stride=S)):
