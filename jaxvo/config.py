@@ -123,8 +123,8 @@ class LossConfig:
     # window's `depth_ref` `(B, N)`: at run time (`adapt.depth_scale_anchor`) the log geometric
     # mean of the pretrained (frozen) network's depth of the same frames. A single image's depth
     # does not see the car's speed, so its scale cannot follow PoseNet's speed prior; unlike
-    # `hold_depth_scale`, which only removes the gradient along each map's scale, it also stops
-    # the drift that the updates of the depth's shape carry into later frames. 0: off.
+    # `hold_depth_scale`, which only removes the gradient along each map's scale, it also reins
+    # in the drift that the updates of the depth's shape carry into later frames. 0: off.
     depth_scale_anchor: float = 0.0
 
 

@@ -213,9 +213,13 @@ def init_online_state(params, source_stats: dict, cfg: Config, *, online: str) -
         prev["prior_known"] = jnp.zeros((1, p), jnp.float32)
     state = OnlineState(params, opt_state, initial_state(source_stats, cfg, 1), prev,
                         jnp.zeros((), jnp.int32), jnp.zeros((), jnp.int32))
-    # Fresh, distinct buffers: the step donates its state, and neither the caller's params nor
-    # shared constants (broadcast statistics, zero moments) may be donated or donated twice.
-    return jax.tree.map(lambda x: jnp.array(x, copy=True), state)
+    return _fresh(state)
+
+
+def _fresh(tree):
+    """`tree` in fresh, distinct buffers: a step donates its state, and neither the caller's
+    params nor shared constants (broadcast statistics, zero moments) may be donated or donated twice."""
+    return jax.tree.map(lambda x: jnp.array(x, copy=True), tree)
 
 
 def _flat(tree) -> jax.Array:
@@ -516,7 +520,7 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
     _check_resolved(cfg.adapt)
     cfg = run_time_config(cfg)
     rule = RULES[online]
-    if not rule.learns and cfg.loss.depth_scale_anchor > 0:  # nothing learns from the pull: no reference
+    if cfg.loss.depth_scale_anchor > 0 and not steps_reference(cfg, online):  # nothing learns from the pull
         cfg = dataclasses.replace(cfg, loss=dataclasses.replace(cfg.loss, depth_scale_anchor=0.0))
     task = Task.bind(graphdef, cfg, beta=feature_beta(cfg), carry_index=adapt_stride(cfg) - 1)
     body = functools.partial(rule.step, task=task, opt=online_optimizer(cfg) if rule.learns else None,
@@ -547,6 +551,19 @@ def make_step(graphdef, cfg: Config, *, online: str, first_order: bool = False) 
     parts = {"online": online, "first_order": bool(fo), "compiler_options": options,
              **{k: to_dict(cfg)[k] for k in ("model", "loss", "meta", "adapt")}}
     return aot.cached(traced, name=name, parts=parts, donate_argnums=0, **({"compiler_options": options} if options else {}))
+
+
+def steps_reference(cfg: Config, online: str) -> bool:
+    """Whether a run of rule `online` steps the frozen reference of `adapt.depth_scale_anchor`
+    (`make_reference_step`): a rule that learns, with a positive run-time weight. A rule that
+    does not learn has nothing to pull, and `make_step` drops the term from its loss."""
+    return RULES[online].learns and run_time_config(cfg).loss.depth_scale_anchor > 0
+
+
+def init_reference_state(source_stats: dict, cfg: Config) -> StreamState:
+    """The reference's stream state at the start of a stream (`F_0 = F_s`, zero ConvLSTM), in
+    fresh buffers (its step donates it)."""
+    return _fresh(initial_state(source_stats, cfg, 1))
 
 
 def make_reference_step(graphdef, cfg: Config) -> Callable:

@@ -21,8 +21,8 @@ import jax
 import numpy as np
 
 from jaxvo.config import Config, adapt_stride
-from jaxvo.meta.online import (RULES, check_mode, feature_beta, for_sequence, init_online_state, make_reference_step,
-                               make_step, run_time_config)
+from jaxvo.meta.online import (RULES, check_mode, feature_beta, for_sequence, init_online_state, init_reference_state,
+                               make_reference_step, make_step, run_time_config, steps_reference)
 from jaxvo.runtime import peak_rss_mb
 
 
@@ -109,8 +109,7 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
     state = init_online_state(params, source_stats, cfg, online=online)
     # With adapt.depth_scale_anchor a learning rule's run steps the frozen network beside it
     # (`_Reference`), whose state is saved and restored with the run's.
-    anchored = RULES[online].learns and run_time_config(cfg).loss.depth_scale_anchor > 0
-    ref = _Reference(graphdef, cfg, params, source_stats) if anchored else None
+    ref = _Reference(graphdef, cfg, params, source_stats) if steps_reference(cfg, online) else None
     restored, host = ckpts.latest(state if ref is None else (state, ref.state)) if resume else (None, None)
     if restored is not None:
         if ref is None:
@@ -293,12 +292,9 @@ class _Reference:
     stream) is saved and restored with the run's."""
 
     def __init__(self, graphdef, cfg: Config, params, source_stats: dict):
-        from jaxvo.meta.task import initial_state
-
         self.step = make_reference_step(graphdef, cfg)
         self.params = params
-        # fresh buffers: the step donates the stream
-        self.state = jax.tree.map(lambda x: jax.numpy.array(x, copy=True), initial_state(source_stats, cfg, 1))
+        self.state = init_reference_state(source_stats, cfg)
 
     def __call__(self, batch: dict):
         self.state, ref = self.step(self.params, self.state, batch["images"])
