@@ -49,8 +49,28 @@ def check_poses(poses: np.ndarray, name: str = "poses") -> np.ndarray:
     return poses
 
 
+def nearest_rigid(T: np.ndarray) -> np.ndarray:
+    """`(..., 4, 4)` float64 rigid transforms whose rotation is the rotation nearest to the top-left
+    block of `T` (in the Frobenius norm: `U V^T` of its SVD, the sign of the smallest singular
+    direction flipped where `det(U V^T) < 0`); translation and bottom row as given.
+
+    A float32 rotation (a network's, a Gauss-Newton refinement's composed increments) is
+    orthonormal only to about 1e-6, and a trajectory chained from 600 of them drifts off SO(3)
+    by 0.1-0.2 % (its determinant), enough to move the devkit's r_err, which reads the rotation
+    angle from the trace, by a few tenths of a degree per 100 m.
+    """
+    T = np.array(T, dtype=np.float64)
+    U, _, Vt = np.linalg.svd(T[..., :3, :3])
+    d = np.sign(np.linalg.det(U @ Vt))
+    U[..., :, 2] *= d[..., None]
+    T[..., :3, :3] = U @ Vt
+    return T
+
+
 def chain_relative(T_prev_cur: np.ndarray, T_w_0: np.ndarray | None = None) -> np.ndarray:
-    """Chains relative poses into a trajectory, `T_w_t = T_w_{t-1} @ T_prev_cur[t-1]`.
+    """Chains relative poses into a trajectory, `T_w_t = T_w_{t-1} @ T_prev_cur[t-1]`, each
+    relative rotation first made orthonormal in float64 (`nearest_rigid`), so that the chain
+    stays on SE(3) however many float32 poses it composes.
 
     Args:
       T_prev_cur: `(T - 1, 4, 4)`; entry t-1 maps points in frame t into frame t-1.
@@ -59,7 +79,7 @@ def chain_relative(T_prev_cur: np.ndarray, T_w_0: np.ndarray | None = None) -> n
     Returns:
       `(T, 4, 4)` camera-to-world poses `T_w_t`, the first being `T_w_0`.
     """
-    rel = np.asarray(T_prev_cur, dtype=np.float64).reshape(-1, 4, 4)
+    rel = nearest_rigid(np.asarray(T_prev_cur, dtype=np.float64).reshape(-1, 4, 4))
     out = np.empty((len(rel) + 1, 4, 4))
     out[0] = np.eye(4) if T_w_0 is None else np.asarray(T_w_0, dtype=np.float64)
     for t in range(len(rel)):

@@ -23,6 +23,7 @@ import numpy as np
 from jaxvo.config import Config, adapt_stride
 from jaxvo.meta.online import (RULES, check_mode, feature_beta, for_sequence, init_online_state, init_reference_state,
                                make_reference_step, make_step, run_time_config, steps_reference)
+from jaxvo.poses.se3 import nearest_rigid
 from jaxvo.runtime import peak_rss_mb
 
 
@@ -135,7 +136,7 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
                 T = last_rel
                 host.bad_poses += 1
             last_rel = T
-            poses.append(poses[-1] @ T)
+            poses.append(poses[-1] @ nearest_rigid(T))  # float32 rotations, kept on SE(3)
             writer.write(poses[-1], stamps[i])
         if depth_sink is not None:
             depth = np.asarray(out["depth"])

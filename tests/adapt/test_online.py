@@ -442,6 +442,9 @@ def test_refinement_changes_only_the_written_poses(adapt, world, tmp_path):
     np.testing.assert_allclose(m["update_norm"], plain_m["update_norm"], rtol=1e-5)
     assert len(poses) == FRAMES and np.all(np.isfinite(poses))
     assert np.abs(poses - plain_poses).max() > 1e-6
+    # the refinement's float32 rotations are written on SO(3) (`se3.nearest_rigid`), not off it
+    R = poses[:, :3, :3]
+    np.testing.assert_allclose(np.swapaxes(R, 1, 2) @ R, np.broadcast_to(np.eye(3), R.shape), atol=1e-12)
 
 
 def test_refinement_at_stride_one_refines_the_pairs_each_window_writes(adapt, tmp_path):

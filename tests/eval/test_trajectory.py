@@ -42,6 +42,40 @@ def test_chain_relative_and_relative_poses_are_inverses():
     np.testing.assert_allclose(se3.chain_relative(rel, moved[0]), moved, atol=1e-9)
 
 
+def test_nearest_rigid_is_the_polar_factor_and_leaves_rotations_alone():
+    """`nearest_rigid` against SciPy's polar decomposition (the orthonormal factor is the nearest
+    orthonormal matrix in the Frobenius norm); an exact rotation and every translation pass."""
+    from scipy.linalg import polar
+
+    rng = np.random.default_rng(4)
+    T = np.stack([random_rigid(rng) for _ in range(6)])
+    np.testing.assert_allclose(se3.nearest_rigid(T), T, atol=1e-14)
+    bent = T.copy()
+    bent[:, :3, :3] += 1e-3 * rng.normal(size=(6, 3, 3))
+    fixed = se3.nearest_rigid(bent)
+    for f, b in zip(fixed, bent):
+        np.testing.assert_allclose(f[:3, :3], polar(b[:3, :3])[0], atol=1e-12)
+        np.testing.assert_allclose(np.linalg.det(f[:3, :3]), 1.0, atol=1e-12)
+    np.testing.assert_array_equal(fixed[:, :3, 3], bent[:, :3, 3])
+    np.testing.assert_array_equal(fixed[:, 3], bent[:, 3])
+
+
+def test_chain_of_float32_rotations_stays_on_se3():
+    """600 float32 relative poses, each a rotation scaled by 1 + 3e-6 (what a refinement's
+    composed float32 increments give): the plain product's determinant drifts by 0.2 %, the
+    chain's stays 1, and its rotations are those of the exact chain."""
+    rng = np.random.default_rng(5)
+    exact = np.stack([_yaw(float(a), (0.0, 0.0, 1.0)) for a in rng.normal(0.0, 0.01, 600)])
+    noisy = exact.copy()
+    noisy[:, :3, :3] *= 1.0 + 3e-6
+    noisy = noisy.astype(np.float32)
+    plain = np.linalg.multi_dot(list(noisy.astype(np.float64)))
+    assert abs(np.linalg.det(plain[:3, :3]) - 1.0) > 1e-3
+    traj = se3.chain_relative(noisy)
+    np.testing.assert_allclose(np.linalg.det(traj[:, :3, :3]), 1.0, atol=1e-12)
+    np.testing.assert_allclose(traj[:, :3, :3], se3.chain_relative(exact)[:, :3, :3], atol=1e-5)
+
+
 def test_inverse_of_rigid_transform():
     rng = np.random.default_rng(3)
     T = np.stack([random_rigid(rng) for _ in range(5)])
