@@ -15,7 +15,8 @@ of the same settings to that rounding, not bit for bit.
 
 e.g. `--set adapt.refine_tilt=False` (c = 3 alone), `--set adapt.refine_tilt_degree=1` (the plane),
 `--set adapt.refine_lateral_zero=on` (the vehicle's motion model; the shipped "kitti" is "on" here:
-the sequences are KITTI-layout).
+the sequences are KITTI-layout), `--set adapt.ground_attitude=off` (the refined chain without the
+road attitude filter, jaxvo/poses/ground.py, which then runs on the saved depths).
 """
 
 from __future__ import annotations
@@ -87,12 +88,17 @@ def main() -> None:
     t0 = time.perf_counter()
     rel, images, depth, K = load_run(a.run, a.seqdir)
     est = chain_relative(refine_run(rel, images, depth, K, adapt))
+    if adapt.ground_attitude == "on":  # the road attitude filter of `jaxvo adapt`'s pose writer
+        from jaxvo.poses.ground import ground_normal, hold_trajectory
+
+        est = hold_trajectory(est, [ground_normal(d[..., 0], K) for d in depth], adapt.ground_gain)
     if a.out:
         write_kitti(a.out, est)
     gt = read_kitti(a.gt)
     r = evaluate(gt, est, fmt="kitti", align="scale", lengths=segment_lengths(gt))
     settings = {k: getattr(adapt, k) for k in ("refine_levels", "refine_far_weight", "refine_tilt",
-                                                  "refine_tilt_prior", "refine_tilt_degree", "refine_lateral_zero")}
+                                                  "refine_tilt_prior", "refine_tilt_degree", "refine_lateral_zero",
+                                                  "ground_attitude", "ground_gain")}
     print(json.dumps({"run": str(a.run), **settings, "t_err": round(r["t_err"], 3),
                       "r_err": round(r["r_err"], 3), "s": round(time.perf_counter() - t0, 1)}))
 

@@ -241,6 +241,15 @@ class AdaptConfig:
     # `refine_lateral_zero` does (on TUM sequences, folders and videos to "off" with
     # `loss.lateral_zero` False); "off": the pretraining's `loss.lateral_zero`.
     loss_lateral_zero: str = "off"
+    # The vehicle's attitude over the road (not in the paper; jaxvo/poses/ground.py): "on" turns
+    # each written pose's up direction a fraction `ground_gain` of the way toward the up that the
+    # road plane in that frame's depth gives (a complementary filter: the chain's pitch and roll
+    # stop accumulating; yaw and the relative translations are the chain's). Only the poses
+    # written change; the losses and updates do not see it. "kitti": "on" for KITTI-layout
+    # sequences (a car's camera over a road), "off" for TUM sequences, folders and videos, as
+    # `refine_lateral_zero`. "off": the chain as it comes.
+    ground_attitude: str = "off"
+    ground_gain: float = 0.02
     # The depth's scale held in the adaptation's view synthesis (`loss.hold_depth_scale` at run
     # time; not in the paper): the online updates may change each depth map's shape but not its
     # overall scale, so that the depth's scale does not follow PoseNet's speed prior. False: the
@@ -444,6 +453,7 @@ _CHOICES = {
     ("adapt", "refine_jacobian"): ("autodiff", "analytic"),
     ("adapt", "refine_lateral_zero"): ("off", "on", "kitti"),
     ("adapt", "loss_lateral_zero"): ("off", "on", "kitti"),
+    ("adapt", "ground_attitude"): ("off", "on", "kitti"),
 }
 
 
@@ -542,6 +552,8 @@ def validate(cfg: Config) -> Config:
     need(a.refine_tilt_prior >= 0, "adapt.refine_tilt_prior", a.refine_tilt_prior, "a weight >= 0")
     need(a.refine_levels > 0 or a.refine_lateral_zero == "off", "adapt.refine_lateral_zero", a.refine_lateral_zero,
          "'off' with adapt.refine_levels=0: it sets the refinement's start")
+    need(0 < a.ground_gain <= 1, "adapt.ground_gain", a.ground_gain,
+         "a fraction in (0, 1] of the attitude error removed a frame (adapt.ground_attitude='off' turns it off)")
     need(a.refine_tilt_degree in (1, 2), "adapt.refine_tilt_degree", a.refine_tilt_degree, "1 (a plane) or 2 (a quadratic)")
     need(a.refine_depth_flip or not a.refine_mirror_pose, "adapt.refine_mirror_pose", a.refine_mirror_pose,
          "False without adapt.refine_depth_flip: the mirrored pose comes from the same forward")

@@ -474,22 +474,25 @@ def _refining(step: Callable, a: AdaptConfig, pairs: int | None, stride: int, fe
 
 
 def _check_resolved(a: AdaptConfig) -> None:
-    """Refuses `adapt.refine_lateral_zero` or `adapt.loss_lateral_zero` = "kitti", which only
-    `for_sequence` can resolve."""
-    for field in ("refine_lateral_zero", "loss_lateral_zero"):
+    """Refuses `adapt.refine_lateral_zero`, `adapt.loss_lateral_zero` or `adapt.ground_attitude`
+    = "kitti", which only `for_sequence` can resolve."""
+    for field in VEHICLE_FIELDS:
         if getattr(a, field) == "kitti":
             raise ValueError(f"adapt.{field}='kitti' depends on the sequence: resolve it with "
                              "jaxvo.meta.online.for_sequence(cfg, kind) first")
 
 
+VEHICLE_FIELDS = ("refine_lateral_zero", "loss_lateral_zero", "ground_attitude")  # the motion model's "kitti" switches
+
+
 def for_sequence(cfg: Config, kind: str) -> Config:
     """`cfg` for a sequence of `kind` (`Sequence.kind`: "kitti", "tum", "folder", "video"): its
-    vehicle's motion model resolved. `adapt.refine_lateral_zero = "kitti"` and
-    `adapt.loss_lateral_zero = "kitti"` become "on" for a KITTI-layout sequence (a car's camera)
-    and "off" for the others (the latter with `loss.lateral_zero` False: a handheld camera moves
-    sideways); any other config unchanged."""
+    vehicle's motion model resolved. `adapt.refine_lateral_zero`, `adapt.loss_lateral_zero` and
+    `adapt.ground_attitude` = "kitti" become "on" for a KITTI-layout sequence (a car's camera)
+    and "off" for the others (`loss_lateral_zero` also with `loss.lateral_zero` False: a handheld
+    camera moves sideways); any other config unchanged."""
     a, car = cfg.adapt, kind == "kitti"
-    fields = {f: "on" if car else "off" for f in ("refine_lateral_zero", "loss_lateral_zero") if getattr(a, f) == "kitti"}
+    fields = {f: "on" if car else "off" for f in VEHICLE_FIELDS if getattr(a, f) == "kitti"}
     if not fields:
         return cfg
     hand = "loss_lateral_zero" in fields and not car  # a handheld camera: no motion model in the loss either

@@ -23,6 +23,7 @@ import numpy as np
 from jaxvo.config import Config, adapt_stride
 from jaxvo.meta.online import (RULES, check_mode, feature_beta, for_sequence, init_online_state, init_reference_state,
                                make_reference_step, make_step, run_time_config, steps_reference)
+from jaxvo.poses.ground import ground_normal, hold_attitude
 from jaxvo.poses.se3 import nearest_rigid
 from jaxvo.runtime import peak_rss_mb
 
@@ -89,6 +90,7 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
     from tqdm import tqdm
 
     from jaxvo.data import prefetch, stream_windows, window_starts
+    from jaxvo.data.windows import scaled_K
     from jaxvo.eval import TrajectoryWriter, to_json
     from jaxvo.records import record
     from jaxvo.run.resume import Checkpoints, HostState
@@ -127,19 +129,32 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
     stamps = np.asarray(seq.stamps, np.float64)
     last_rel = np.asarray(host.last_rel, np.float64)
 
+    # adapt.ground_attitude: each written pose's pitch and roll held to the road plane of its
+    # frame's depth (jaxvo/poses/ground.py); the world's `up` is the filter's state, saved with the host's.
+    ground = cfg.adapt.ground_attitude == "on"
+    up = None if host.ground_up is None else np.asarray(host.ground_up, np.float64)
+
+    def normal(depth: np.ndarray) -> np.ndarray | None:
+        return ground_normal(depth, scaled_K(seq.K, seq.image_size, depth.shape))
+
     def emit(rel: np.ndarray, out: dict, indices: np.ndarray, pairs: int, writer, *, first: bool = False) -> None:
         """The newest `pairs` relative poses of a window (frames `indices`) onto the trajectory
         and the pose files, and their frames' depths to `depth_sink` (frame 0's too when `first`)."""
-        nonlocal last_rel
-        for T, i in zip(rel[-pairs:], indices[-pairs:]):
+        nonlocal last_rel, up
+        depth = np.asarray(out["depth"]) if ground or depth_sink is not None else None
+        if ground and first:  # frame 0's camera is the world: its normal is the world's up
+            up = hold_attitude(poses[0], normal(depth[0]), None, cfg.adapt.ground_gain)[1]
+        for j, (T, i) in enumerate(zip(rel[-pairs:], indices[-pairs:]), start=len(indices) - pairs):
             if not np.all(np.isfinite(T)):
                 T = last_rel
                 host.bad_poses += 1
             last_rel = T
-            poses.append(poses[-1] @ nearest_rigid(T))  # float32 rotations, kept on SE(3)
-            writer.write(poses[-1], stamps[i])
+            pose = poses[-1] @ nearest_rigid(T)  # float32 rotations, kept on SE(3)
+            if ground:
+                pose, up = hold_attitude(pose, normal(depth[j]), up, cfg.adapt.ground_gain)
+            poses.append(pose)
+            writer.write(pose, stamps[i])
         if depth_sink is not None:
-            depth = np.asarray(out["depth"])
             for j in range(len(indices) - pairs - int(first), len(indices)):
                 depth_sink(int(indices[j]), depth[j])
 
@@ -168,6 +183,7 @@ def adapt_sequence(seq, cfg: Config, graphdef, params, source_stats: dict, *, on
                 host.gate_shut += int(out["gate_shut"])
                 emit(rel, out, win["indices"], n - 1 if k == 0 else stride, writer, first=k == 0)
                 host.windows, host.poses, host.last_rel = k + 1, len(poses), last_rel.tolist()
+                host.ground_up = None if up is None else up.tolist()
                 ckpts.maybe_save(state if ref is None else (state, ref.state),
                                  dataclasses.replace(host, wall_s=host.wall_s + time.perf_counter() - t_start))
                 bar.update(1)
@@ -239,7 +255,7 @@ def _cut_pose_files(out_dir: Path, count: int) -> np.ndarray:
 def run_settings(cfg: Config, online: str) -> dict:
     """The settings of a run that decide its poses, as `metrics.json` records them: the config's
     name, size, window, stride, the update rule and its rates, alignment, and the run-time loss's
-    epipolar weight, and the pose refinement and its feedback."""
+    epipolar weight, the pose refinement and its feedback, and the road attitude filter."""
     rule, loss = RULES[online], run_time_config(cfg).loss
     return {"config": cfg.name, "size": [cfg.model.height, cfg.model.width], "window_len": cfg.model.window_len,
             "stride": adapt_stride(cfg), "lr": cfg.adapt.lr, "optimizer": cfg.adapt.optimizer if rule.learns else None,
@@ -261,7 +277,9 @@ def run_settings(cfg: Config, online: str) -> dict:
             "refine_far_weight": cfg.adapt.refine_far_weight if cfg.adapt.refine_levels else None,
             "refine_tilt": cfg.adapt.refine_tilt if cfg.adapt.refine_levels else None,
             "refine_tilt_prior": cfg.adapt.refine_tilt_prior if cfg.adapt.refine_levels and cfg.adapt.refine_tilt else None,
-            "refine_tilt_degree": cfg.adapt.refine_tilt_degree if cfg.adapt.refine_levels and cfg.adapt.refine_tilt else None}
+            "refine_tilt_degree": cfg.adapt.refine_tilt_degree if cfg.adapt.refine_levels and cfg.adapt.refine_tilt else None,
+            "ground_attitude": cfg.adapt.ground_attitude,
+            "ground_gain": cfg.adapt.ground_gain if cfg.adapt.ground_attitude == "on" else None}
 
 
 def _matcher(cfg: Config):

@@ -42,6 +42,8 @@ class HostState:
         gate_shut: windows whose update `adapt.gate` skipped so far (meta).
         wall_s: wall time of the earlier processes of this run.
         resumed_at: window counts at which the run was resumed.
+        ground_up: the road attitude filter's world up (3 floats, `jaxvo.poses.ground.hold_attitude`),
+            None before its first frame or when it is off.
     """
 
     windows: int = 0
@@ -56,6 +58,7 @@ class HostState:
     gate_shut: int = 0
     wall_s: float = 0.0
     resumed_at: list = dataclasses.field(default_factory=list)
+    ground_up: list | None = None
 
 
 class Checkpoints:

@@ -531,6 +531,11 @@ def test_the_vehicle_motion_model_of_kitti_layout_sequences_is_resolved_per_sequ
     assert {for_sequence(cfg, k).adapt.refine_lateral_zero for k in ("tum", "folder", "video")} == {"off"}
     plain = config.override(CFG, ["adapt.refine_levels=1"])
     assert for_sequence(plain, "kitti") is plain
+    road = config.override(CFG, ["adapt.ground_attitude=kitti"])  # the road attitude filter resolves the same way
+    assert for_sequence(road, "kitti").adapt.ground_attitude == "on"
+    assert {for_sequence(road, k).adapt.ground_attitude for k in ("tum", "folder", "video")} == {"off"}
+    with pytest.raises(ValueError, match="ground_attitude='kitti' depends on the sequence"):
+        make_step(world.graphdef, road, online="none")
     with pytest.raises(ValueError, match="refine_lateral_zero='kitti' depends on the sequence"):
         make_step(world.graphdef, cfg, online="none")
     m = adapt_sequence(world.seq, cfg, world.graphdef, world.params, world.stats, online="none", out_dir=tmp_path,
@@ -542,6 +547,65 @@ def test_the_vehicle_motion_model_of_kitti_layout_sequences_is_resolved_per_sequ
     # forward step's coupling through the start pose, a small part of the step.
     step = np.linalg.norm(rel[:, :3, 3], axis=1)
     assert np.all(np.abs(rel[:, 0, 3]) <= 0.05 * step + 1e-6), (rel[:, 0, 3], step)
+
+
+GROUND = config.override(CFG, ["adapt.ground_attitude=on", "adapt.ground_gain=0.3"])
+
+
+@pytest.fixture(scope="module")
+def ground_run(world, steps, tmp_path_factory):
+    """A naive run with the road attitude filter (`adapt.ground_attitude`), its frames' depths,
+    and its output directory; the step is the plain one (the filter is on the host)."""
+    out, depths = tmp_path_factory.mktemp("ground"), {}
+    m = adapt_sequence(world.seq, GROUND, world.graphdef, world.params, world.stats, online="naive", out_dir=out,
+                       step=steps("naive"), progress=False, depth_sink=lambda i, d: depths.__setitem__(i, d))
+    return m, depths, out
+
+
+def test_the_road_attitude_filter_changes_only_the_written_poses(adapt, world, ground_run):
+    """`adapt.ground_attitude = "on"`: the poses are the plain run's chain held to the road normals
+    of its own depths (`jaxvo.poses.ground.hold_trajectory`, frame by frame as the run writes
+    them); the losses and updates are the plain run's; metrics.json records the filter."""
+    from jaxvo.data.windows import scaled_K
+    from jaxvo.poses.ground import ground_normal, hold_trajectory
+
+    m, depths, out = ground_run
+    plain_m, plain, _ = adapt("naive")
+    assert sorted(depths) == list(range(FRAMES))
+    K = scaled_K(world.seq.K, world.seq.image_size, depths[0].shape)
+    normals = [ground_normal(depths[i], K) for i in range(FRAMES)]
+    assert all(n is not None for n in normals)
+    poses = read_kitti(out / "poses_kitti.txt")
+    np.testing.assert_allclose(poses, hold_trajectory(plain, normals, 0.3), atol=1e-9)
+    assert np.abs(poses - plain).max() > 1e-4
+    np.testing.assert_allclose(poses[:, :3, 3], hold_trajectory(plain, normals, 0.3)[:, :3, 3], atol=1e-9)
+    assert m["loss_mean"] == plain_m["loss_mean"] and m["update_norm"] == plain_m["update_norm"]
+    assert (m["ground_attitude"], m["ground_gain"]) == ("on", 0.3)
+    assert (plain_m["ground_attitude"], plain_m["ground_gain"]) == ("off", None)
+
+
+def test_a_killed_run_with_the_road_attitude_filter_resumes_bit_for_bit(world, steps, ground_run, tmp_path):
+    """The filter's world up is saved with the host state: a run killed after its first save
+    resumes to the uninterrupted run's pose files byte for byte."""
+    starts = window_starts(FRAMES, N, stride=S)
+    newest = int(starts[3]) + N - 1
+
+    def fail(i, img):
+        if i == newest:
+            raise RuntimeError("killed")
+        return img
+
+    def run(seq, **kw):
+        return adapt_sequence(seq, GROUND, world.graphdef, world.params, world.stats, online="naive",
+                              out_dir=tmp_path, step=steps("naive"), progress=False, checkpoint_every=2, **kw)
+
+    with pytest.raises(RuntimeError, match="killed"):
+        run(Altered(world.seq, fail))
+    m = run(world.seq, resume=True)
+    _, _, full_out = ground_run
+    assert m["resumed_at"] == [2]
+    for name in ("poses_kitti.txt", "poses_tum.txt"):
+        assert (tmp_path / name).read_bytes() == (full_out / name).read_bytes(), name
 
 
 def test_refined_poses_feed_back_as_the_next_windows_prior(world, steps):
