@@ -1,5 +1,9 @@
 """The `mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_anchor_online` config: the
-shipped model. The refinement and the vehicle's motion model of
+model shipped in the fourteenth and fifteenth sessions, shipped since with the road attitude
+filter (`configs/mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_anchor_ground_online.py`;
+the same weights and updates, `--set adapt.ground_attitude=off` on the shipped file runs this
+one; `git show 27c6f9c:jaxvo/pretrained/mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_anchor_online-town_sunny.npz`
+is this file). The refinement and the vehicle's motion model of
 `configs/mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_online.py`, with the online
 updates' loss pulling each depth map's scale toward the frozen network's depth of the same frames
 (`adapt.depth_scale_anchor = 0.1`; issue 12, fourteenth session).
@@ -16,11 +20,13 @@ runs the model shipped before it.
 
 Measured on the 12 driving sequences (jaxvo/pretrained/README.md, "The depth's scale anchored
 to the frozen network's"): meta online mean t_err / r_err 5.80 / 3.53 against 6.22 / 3.50 without
-the pull, depth abs rel 0.278 against 0.290.
+the pull, depth abs rel 0.278 against 0.290 (r_err 3.49 against 3.48 with the rotations kept on
+SO(3), `jaxvo.geometry.se3.nearest_rigid`).
 
 Run:
     jaxvo adapt --seq 09 --data ~/.cache/jaxvo/synth/town_fog-seed0-64x192-n600-r1 \\
-        --ckpt pretrained:mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_anchor_online-town_sunny.npz --online meta
+        --ckpt pretrained:mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_anchor_ground_online-town_sunny.npz --online meta \\
+        --set adapt.ground_attitude=off
 """
 
 from pathlib import Path

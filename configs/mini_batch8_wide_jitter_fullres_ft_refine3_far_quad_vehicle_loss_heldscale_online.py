@@ -19,8 +19,8 @@ shipped file runs the same.
 
 Run:
     jaxvo adapt --seq 09 --data ~/.cache/jaxvo/synth/town_fog-seed0-64x192-n600-r1 \\
-        --ckpt pretrained:mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_anchor_online-town_sunny.npz --online meta \\
-        --set adapt.depth_scale_anchor=0.0 \\
+        --ckpt pretrained:mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_anchor_ground_online-town_sunny.npz --online meta \\
+        --set adapt.ground_attitude=off --set adapt.depth_scale_anchor=0.0 \\
         --set adapt.loss_lateral_zero=kitti --set adapt.hold_depth_scale=True
 """
 

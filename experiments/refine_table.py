@@ -38,18 +38,27 @@ REF3 = HERE / "results" / "mini_batch8_wide_jitter_fullres_ft_refine3_online"
 WARP = HERE / "results" / "mini_batch8_wide_jitter_fullres_ft_refine3_warp_online"
 VARIANTS = HERE / "results" / "refine_variants"
 OFFLINE = HERE / "results" / "refine_offline" / "tilt.json"  # experiments/refine_offline.py on saved depths
+# experiments/ground_offline.py on the anchor rows' runs: one JSON line per run, trajectory and
+# gain (gain 0: the trajectory re-chained on SO(3)); the road attitude filter (`adapt.ground_attitude`)
+GROUND = HERE / "results" / "ground_offline" / "rows.jsonl"
+ANCHOR = "c = 3, quadratic tilt 1e-6, lateral zero, depth scale anchor 0.1"
+# GROUND's rows shown, as (its tags by mode, gain): OFFLINE's keys they extend
+GROUND_TAGS = {"frozen": "frozen", "naive": "naive_anchor", "meta": "meta_anchor"}
+GROUND_SETS = {f"{ANCHOR}, on SO(3)": 0.0, f"{ANCHOR}, road attitude 0.02": 0.02}
 # `OFFLINE`'s rows shown, each as its modes' labels; `SHIPPED` is the shipped refinement's
 # (the plane tilt in the eleventh session; in the twelfth the quadratic with the vehicle's
 # motion model, `adapt.refine_lateral_zero`; since the fourteenth with the updates' depth scale
-# anchored to the frozen network's, `adapt.depth_scale_anchor`), in `--shipped`.
+# anchored to the frozen network's, `adapt.depth_scale_anchor`; since the sixteenth with the
+# road attitude filter, `adapt.ground_attitude`, from `GROUND`), in `--shipped`.
 OFFLINE_SETS = {"c = 3, tilt 1e-6": "c = 3, depth tilt", "c = 3, quadratic tilt 1e-6": "c = 3, quadratic tilt",
                 "c = 3, quadratic tilt 1e-6, lateral zero": "c = 3, quadratic tilt, lateral zero",
                 "c = 3, quadratic tilt 1e-6, lateral zero, loss lateral zero": "c = 3, quadratic tilt, lateral zero, loss lateral zero",
                 "c = 3, quadratic tilt 1e-6, lateral zero, loss lateral zero, depth scale held":
                     "c = 3, quadratic tilt, lateral zero, loss lateral zero, depth scale held",
-                "c = 3, quadratic tilt 1e-6, lateral zero, depth scale anchor 0.1":
-                    "c = 3, quadratic tilt, lateral zero, depth scale anchor 0.1"}
-SHIPPED = "c = 3, quadratic tilt 1e-6, lateral zero, depth scale anchor 0.1"
+                ANCHOR: "c = 3, quadratic tilt, lateral zero, depth scale anchor 0.1",
+                f"{ANCHOR}, on SO(3)": "c = 3, quadratic tilt, lateral zero, depth scale anchor 0.1, on SO(3)",
+                f"{ANCHOR}, road attitude 0.02": "c = 3, quadratic tilt, lateral zero, depth scale anchor 0.1, road attitude 0.02"}
+SHIPPED = f"{ANCHOR}, road attitude 0.02"
 # the shipped model's indoor files, refine_variants/<mode>_<INDOOR[mode]>_room_fr2desk_00_metrics.json
 # (a TUM sequence: the vehicle's motion model is off there; the frozen run has no updates, so the
 # depth scale anchor does not change it, and its file is the quadratic tilt's)
@@ -67,6 +76,23 @@ VARIANTS_ROWS = {"depth_flip": "meta online + refinement, 3 levels, mirrored dep
 FROZEN_VARIANTS = {"far_weight3": "frozen + refinement, 3 levels, near pixels weighted down (c = 3)"}
 NAIVE_VARIANTS = {"far_weight3": "naive online + refinement, 3 levels, near pixels weighted down (c = 3)"}
 SEQS, PRESETS = ("09", "10", "12", "13"), ("fog", "dusk", "photo")
+
+
+def _offline() -> dict:
+    """`OFFLINE`'s rows, `{set: {mode: {"town_<preset>/<id>": {"t_err", "r_err"[, "abs_rel"]}}}}`,
+    with `GROUND_SETS` from `GROUND` (each with the depth abs rel of `ANCHOR`'s row of its mode:
+    the filter changes the written poses only)."""
+    rows = json.loads(OFFLINE.read_text())["rows"] if OFFLINE.exists() else {}
+    lines = [json.loads(x) for x in GROUND.read_text().splitlines() if x.strip()] if GROUND.exists() else []
+    for key, gain in GROUND_SETS.items():
+        for mode, tag in GROUND_TAGS.items():
+            for r in (x for x in lines if x["tag"] == tag and x["gain"] == gain):
+                name = "town_{}/{}".format(*r["seq"].split("_"))
+                d = {"t_err": r["t_err"], "r_err": r["r_err"]}
+                if "abs_rel" in rows.get(ANCHOR, {}).get(mode, {}).get(name, {}):
+                    d["abs_rel"] = rows[ANCHOR][mode][name]["abs_rel"]
+                rows.setdefault(key, {}).setdefault(mode, {})[name] = d
+    return rows
 
 
 def _summary(path: Path) -> dict:
@@ -88,6 +114,7 @@ def _cell(targets: dict | None, name: str) -> tuple[float, float, float] | None:
 
 def main() -> None:
     rows: dict[str, dict[str, tuple]] = {}
+    offline = _offline()
     for seq in SEQS:
         base = _summary(BASE / ("vo_quality.json" if seq == "09" else f"vo_quality_seq{seq}.json"))
         ref = _summary(REF / f"online_rate_seq{seq}_refine.json")
@@ -116,7 +143,6 @@ def main() -> None:
                         d = json.loads(m.read_text())
                         rows.setdefault(label, {})[name] = (d["t_err"], d["r_err"],
                                                             unrefined[2] if unrefined else float("nan"))
-            offline = json.loads(OFFLINE.read_text())["rows"] if OFFLINE.exists() else {}
             for (key, mode), label in OFFLINE_ROWS.items():
                 unrefined = rows.get(MODE_LABELS[mode], {}).get(name)
                 if name in offline.get(key, {}).get(mode, {}):
@@ -186,7 +212,7 @@ def shipped() -> None:
     """Issue 12's table per sequence for the shipped model (module doc, `--shipped`): the driving
     rows from `OFFLINE` (`SHIPPED`), the indoor ones from `refine_variants/<mode>_<INDOOR[mode]>_room_fr2desk_00_metrics.json`."""
     indoor = _summary(BASE / "vo_quality.json").get
-    offline = json.loads(OFFLINE.read_text())["rows"][SHIPPED]
+    offline = _offline()[SHIPPED]
     for seq in SEQS:
         base = _summary(BASE / ("vo_quality.json" if seq == "09" else f"vo_quality_seq{seq}.json"))
         for p in PRESETS:

@@ -10,8 +10,9 @@ refinement that saved its depths, and the one-source three-level refinement of t
 (for the older pair's pose, so that the pairs are independent and vmapped):
 
     jaxvo adapt --seq 09 --data ~/.cache/jaxvo/synth/town_photo-seed0-64x192-n600-r1 \
-        --ckpt jaxvo/pretrained/mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_anchor_online-town_sunny.npz \
-        --online meta --set adapt.depth_scale_anchor=0.0 --set adapt.refine_levels=0 --save-depth --out RUN
+        --ckpt jaxvo/pretrained/mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_anchor_ground_online-town_sunny.npz \
+        --online meta --set adapt.depth_scale_anchor=0.0 --set adapt.refine_levels=0 --set adapt.ground_attitude=off \
+        --save-depth --out RUN
     python experiments/two_source_refine.py RUN SEQDIR GT ONE_SOURCE.txt OUT.txt 86.68,173.36
 
 where ONE_SOURCE.txt is RUN's poses refined by `jaxvo.geometry.refine.refine_pose(levels=3)`

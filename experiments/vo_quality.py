@@ -14,8 +14,8 @@ learning.
         # the same targets' sequence 10, held out from every choice made on 09 (vo_quality_seq10.*)
     python experiments/vo_quality.py --config configs/mini_batch8_wide_jitter_online.py --seeds 0 --seq 12 \
         --ckpt jaxvo/pretrained/mini_batch8_wide_jitter_online-town_sunny.npz   # the base model, as shipped until 2026-12-22
-    python experiments/vo_quality.py --config configs/mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_anchor_online.py --seeds 0 --seq 12 \
-        --ckpt jaxvo/pretrained/mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_anchor_online-town_sunny.npz --no-indoor   # the shipped model
+    python experiments/vo_quality.py --config configs/mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_anchor_ground_online.py --seeds 0 --seq 12 \
+        --ckpt jaxvo/pretrained/mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_anchor_ground_online-town_sunny.npz --no-indoor   # the shipped model
 """
 
 import common

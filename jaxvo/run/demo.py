@@ -24,7 +24,7 @@ from pathlib import Path
 from jaxvo.modes import ONLINE_MODES as MODES
 from jaxvo.modes import meta_gradient
 
-SHIPPED = "mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_anchor_online-town_sunny.npz"  # jaxvo/pretrained/<SHIPPED>
+SHIPPED = "mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_anchor_ground_online-town_sunny.npz"  # jaxvo/pretrained/<SHIPPED>
 
 
 def shipped_model() -> Path:

@@ -35,7 +35,7 @@ def micro_model(path: Path) -> Path:
 
 
 def test_shipped_model_is_the_base_fine_tuned_with_the_loss_at_twice_its_resolution():
-    """The shipped file is `configs/mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_anchor_online.py`:
+    """The shipped file is `configs/mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_anchor_ground_online.py`:
     the recipe of `configs/mini_batch8_wide_jitter_fullres_ft_online.py` trained to its end
     (jaxvo/pretrained/README.md), the base model's 32x96 networks warm-started from `BASE` and
     trained 1,000 more steps with the loss at 64x192 (`model.input_downsample = 2`), adapting at
@@ -44,13 +44,15 @@ def test_shipped_model_is_the_base_fine_tuned_with_the_loss_at_twice_its_resolut
     (`adapt.refine_far_weight = 3`), a quadratic correction of the depth's logarithm estimated
     with the pose (`adapt.refine_tilt`, `adapt.refine_tilt_degree = 2`, prior 1e-6) and, on
     KITTI-layout sequences, the vehicle's motion model (`adapt.refine_lateral_zero = "kitti"`),
-    and the updates' loss pulling the depth's scale toward the frozen network's
-    (`adapt.depth_scale_anchor = 0.1`): run-time settings only."""
+    the updates' loss pulling the depth's scale toward the frozen network's
+    (`adapt.depth_scale_anchor = 0.1`) and, on KITTI-layout sequences, the written poses' pitch
+    and roll held to the road plane in their depth (`adapt.ground_attitude = "kitti"`, gain
+    0.02): run-time settings only."""
     from jaxvo.config import load_config
 
     pre = model_io.load(shipped_model())
     configs = Path(__file__).parents[2] / "configs"
-    recipe = load_config(str(configs / "mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_anchor_online.py"))
+    recipe = load_config(str(configs / "mini_batch8_wide_jitter_fullres_ft_refine3_far_quad_vehicle_anchor_ground_online.py"))
     trained = load_config(str(configs / "mini_batch8_wide_jitter_fullres_ft_online.py"))
     assert pre.cfg == recipe and pre.step == recipe.train.steps == 1000
     assert dataclasses.replace(recipe, name=trained.name, adapt=trained.adapt) == trained
@@ -59,8 +61,10 @@ def test_shipped_model_is_the_base_fine_tuned_with_the_loss_at_twice_its_resolut
     assert pre.cfg.adapt.refine_tilt and pre.cfg.adapt.refine_tilt_prior == 1e-6
     assert pre.cfg.adapt.refine_tilt_degree == 2 and pre.cfg.adapt.refine_lateral_zero == "kitti"
     assert pre.cfg.adapt.depth_scale_anchor == 0.1 and pre.cfg.loss.depth_scale_anchor == 0.0
+    assert pre.cfg.adapt.ground_attitude == "kitti" and pre.cfg.adapt.ground_gain == 0.02
     assert dataclasses.replace(pre.cfg.adapt, refine_levels=0, refine_far_weight=0.0, refine_tilt=False,
-                               refine_tilt_degree=1, refine_lateral_zero="off", depth_scale_anchor=0.0) == trained.adapt
+                               refine_tilt_degree=1, refine_lateral_zero="off", depth_scale_anchor=0.0,
+                               ground_attitude="off") == trained.adapt
     assert pre.cfg.train.init == BASE and model_io.load(BASE).cfg.name == "mini_batch8_wide_jitter_online"
     m = pre.cfg.model
     assert (m.height, m.width, m.input_downsample, m.network_size, m.window_len) == (64, 192, 2, (32, 96), 3)
