@@ -1,4 +1,5 @@
-import numpy as np, cv2, glob, os, sys
+# The offline probe of the sixteenth session (paths of that session's /tmp runs): the meta run's depth maps given the frozen map's right-minus-left mean log depth by a ramp in x.
+import numpy as np, cv2, os, sys
 from pathlib import Path
 ps=sys.argv[1]; src=Path('/tmp/exp/held')/ps if Path('/tmp/exp/held',ps).exists() else Path('/tmp/exp/dev')/ps
 out=Path('/tmp/exp/skew')/ps; (out/'depth').mkdir(parents=True, exist_ok=True)
