@@ -36,14 +36,16 @@ def main() -> None:
     a = p.parse_args()
 
     import cv2
+    from yaw_lateral import yaw_deg
 
     from jaxvo.data import open_sequence
+    from jaxvo.data.image_io import read_depth
     from jaxvo.poses.files import read_kitti
+    from jaxvo.poses.se3 import relative_poses
 
     seq = open_sequence(str(a.seqdir))
     gt = read_kitti(a.gt)
-    rel = np.einsum("nij,njk->nik", np.linalg.inv(gt[:-1]), gt[1:])
-    straight = np.r_[False, np.abs(np.degrees(np.arctan2(rel[:, 0, 2], rel[:, 2, 2]))) < 0.05]
+    straight = np.r_[False, np.abs(yaw_deg(relative_poses(gt))) < 0.05]
     runs = dict(r.split("=", 1) for r in a.runs)
     frames = range(0, len(gt), a.every)
     rows: dict[str, list[float]] = {"truth": [], **{k: [] for k in runs}}
@@ -52,7 +54,7 @@ def main() -> None:
         ok = (t > 1e-3) & (t < 80)
         rows["truth"].append(asymmetry(t, ok))
         for label, run in runs.items():
-            d = cv2.imread(str(Path(run) / "depth" / f"{i:06d}.png"), cv2.IMREAD_UNCHANGED).astype(np.float64) / 256.0
+            d = read_depth(Path(run) / "depth" / f"{i:06d}.png", 256.0).astype(np.float64)  # `--save-depth`'s PNGs
             if d.shape != t.shape:
                 d = cv2.resize(d, (t.shape[1], t.shape[0]), interpolation=cv2.INTER_NEAREST)
             rows[label].append(asymmetry(d, ok))

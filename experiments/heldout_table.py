@@ -17,10 +17,10 @@ OUT`) and prints the tables from there.
 
 from __future__ import annotations
 
+import argparse
 import json
 import shutil
 import statistics
-import sys
 from pathlib import Path
 
 RESULTS = Path(__file__).resolve().parent / "results" / "heldout_14_15"
@@ -31,6 +31,9 @@ CLASSICAL = {"classical": "classical (KLT + E), 64x192", "classical416": "classi
 
 
 def collect(src: Path) -> None:
+    if not any((src / f"{p}_{s}").is_dir() for p in PRESETS for s in SEQS):
+        raise SystemExit(f"{src}: no <preset>_<seq> run directories of experiments/heldout_vo.sh "
+                         f"(expected e.g. {src / 'fog_14'})")
     for p in PRESETS:
         for s in SEQS:
             for run in (*CLASSICAL, *MODES):
@@ -53,8 +56,11 @@ def _ground(run: Path) -> dict[float, dict]:
 
 
 def main() -> None:
-    if "--collect" in sys.argv[1:]:
-        collect(Path(sys.argv[sys.argv.index("--collect") + 1]))
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--collect", type=Path, metavar="OUT", help="copy experiments/heldout_vo.sh's runs in OUT first")
+    a = p.parse_args()
+    if a.collect:
+        collect(a.collect)
     means: dict[str, list[tuple[float, float]]] = {}
     for s in SEQS:
         for p in PRESETS:

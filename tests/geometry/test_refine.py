@@ -92,13 +92,11 @@ def _perturbed(T, rot_deg=(0.0, 0.0, 0.0), dt=(0.0, 0.0, 0.0)) -> np.ndarray:
 def _errors(T_est, T_true) -> tuple[float, float]:
     """(rotation error deg, translation error m) of `T_est` against `T_true`.
 
-    The angle is `atan2(|vee(R - R^T)| / 2, (trace R - 1) / 2)`, not the trace's arccos: the
-    float32 poses' rounding (1e-7 in the trace) is 0.01-0.03 deg through arccos near 1, the size
-    of the bounds below, and 1e-5 deg this way."""
+    The angle is the norm of OpenCV's rotation vector, not the trace's arccos: the float32
+    poses' rounding (1e-7 in the trace) is 0.01-0.03 deg through arccos near 1, the size of the
+    bounds below."""
     E = np.linalg.inv(np.asarray(T_true, np.float64)) @ np.asarray(T_est, np.float64)
-    R = E[:3, :3]
-    w = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    angle = np.degrees(np.arctan2(np.linalg.norm(w), 0.5 * (np.trace(R) - 1)))
+    angle = np.degrees(np.linalg.norm(cv2.Rodrigues(E[:3, :3])[0]))
     return float(angle), float(np.linalg.norm(E[:3, 3]))
 
 
